@@ -56,6 +56,14 @@ gaits:
       to 0.5 % of the gait cycle. The thesis uses a reduced double support but gives no number; we take Kalron's
       upper bound as the total per stride, split equally between the two foot transfers (0.25 % each, 1.7 ms at
       the 0.697 s stride): the schedule has no flight phase and the swing foot lands as the other lifts off.
+    # Lateral distance between the left and right foot centrelines. The thesis gives none.
+    step_width_m: 0.06
+    step_width_source: >-
+      Brindle et al. (2014), Med Sci Sports Exerc 46(11):2144: healthy runners' mean preferred step width ~6 cm (as
+      reported in secondary sources; check the original); Arellano & Kram (2011), J Biomech 44:1291: runners prefer a
+      narrow step width, between the 0 % and 15 % of leg length they imposed (Cavanagh 1987: feet land close to the
+      midline). Feet under the hip joints (+-9 cm, an 18 cm width) made every stance of the first solves need a large
+      lateral ZMP swing or ankle eversion torque beyond its strength (docs/formulation.md).
     # Sub-phases of each foot's stance, as fractions of its stance time ("until" = end of the sub-phase), with the
     # contact points (thesis Fig. 5.1: heel, mid-foot, toe centres) that are on the ground.
     stance:
@@ -75,6 +83,11 @@ gaits:
       Perry & Burnfield (2010) Gait Analysis: Normal and Pathological Function, 2nd ed.: at normal walking speed each
       double support (loading response 0-12 %, pre-swing 50-62 % of the gait cycle) is ~12 % of the cycle, 24 % in
       all, stance 62 %; Ounpuu (1994) and Novacheck (1998) report the usual ~60/40 stance/swing split of walking.
+    step_width_m: null
+    step_width_source: >-
+      assumption: the feet under the hip joints (null = the model's hip joint separation, 18 cm at 1.8 m); walking
+      steps are much wider than running ones (Arellano & Kram 2011 contrast the two), but no walking width was read
+      from a source here
     step_length_m: 0.5
     step_length_source: >-
       thesis sec. 4.2: walking stride simulation at 2 m/s with a step length of 0.5 m (eq. 4.1 is for running)

@@ -9,7 +9,14 @@ formulation:
   # Extra dynamic nodes this long before and after each double support: the load and the ZMP move from one foot to
   # the other there, and a run with the uniform grid left the ZMP 0.3 m off the new foot 1 ms after it.
   transfer_refinement_s: [0.002, 0.005, 0.01, 0.02]
-  tracking_quadrature_per_span: 4  # Gauss points per knot span: exact for the squared error of two cubics
+  tracking_quadrature_per_span: 4
+  # Weights of the tracking error per DOF (thesis eq. 2.3 weighs all equally; 1 where not listed). The trial's
+  # pelvis translation (GT1 = x0 + v t, its height profile) belongs to its own 1.89 m stride with flight, not to
+  # the planned 1.39 m one: the footholds and the dynamics decide it (weight 0). The trial's leg angles span
+  # its longer step, so with equal weights the first solves pitched the pelvis +-17 deg every step to reach the
+  # shorter footholds, which needed hip moments of ~500 N*m; a heavier pelvis orientation makes the legs, not
+  # the pelvis, give way (assumption: 10).
+  tracking_dof_weights: {GT1: 0.0, GT2: 0.0, GT3: 0.0, GR1: 10.0, GR2: 10.0, GR3: 10.0}  # Gauss points per knot span: exact for the squared error of two cubics
   # Ground contact (thesis eq. 2.11): equalities at every node over-determine a 9-point spline (solver notes),
   # so loaded contact points are held within narrow bands instead.
   flight_wrench_band_bw: 0.005  # |needed wrench| in flight nodes, fraction of body weight (jogging has none)
@@ -19,6 +26,9 @@ formulation:
   contact_height_band_m: 0.0015
   contact_speed_band_mps: 0.03
   contact_position_band_m: 0.005
+  # A loaded sole lies flat across its width (the contact points are on the foot's midline and would let it roll):
+  # assumption, the ~3 deg a 5 cm half-width tilts when its edge pad compresses by 3 mm, rounded up to 5 deg.
+  contact_roll_band_rad: 0.087
   # The contact rows need only forward kinematics: they are evaluated on their own denser grid (this rate,
   # plus the time nodes) so that no foot sinks into the ground between two time nodes.
   kinematic_rate_hz: 100

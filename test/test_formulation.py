@@ -107,3 +107,69 @@ def test_joint_limits_hold_between_nodes_through_the_control_point_bounds(small_
     lo = np.array(prob.human.model.lowerPositionLimit)
     hi = np.array(prob.human.model.upperPositionLimit)
     assert np.all(q >= lo - 1e-12) and np.all(q <= hi + 1e-12)
+
+
+def test_periodic_fit_meets_the_stride_continuity_and_fits_a_periodic_signal():
+    from jog_prediction.formulation.bspline import BSplineBasis
+    from jog_prediction.formulation.stride import periodic_fit
+    from jog_prediction.model.joints import DOF_INDEX, NDOF
+
+    T = 0.7
+    basis = BSplineBasis.clamped_uniform(9, T)
+    t = np.linspace(0.0, T, 72)
+    rng = np.random.default_rng(3)
+    amp, phase = rng.uniform(0.1, 1.0, NDOF), rng.uniform(0, 2 * np.pi, NDOF)
+    y = amp * np.sin(2 * np.pi * t[:, None] / T + phase)
+    y[:, DOF_INDEX["GT1"]] = 2.0 * t  # the progression: not periodic
+    P = periodic_fit(basis, t, y)
+    q, qd, qdd = basis.evaluate(P, np.array([0.0, T]))
+    keep = [i for i in range(NDOF) if i != DOF_INDEX["GT1"]]
+    assert np.abs(q[1, keep] - q[0, keep]).max() < 1e-9
+    assert np.abs(qd[1] - qd[0]).max() < 1e-8 and np.abs(qdd[1] - qdd[0]).max() < 1e-6
+    assert q[1, DOF_INDEX["GT1"]] == pytest.approx(2.0 * T, abs=1e-9)  # GT1 keeps its progression
+    fit, _, _ = basis.evaluate(P, t)
+    assert np.abs(fit - y).max() < 0.05 * amp.max()  # 9 points per period still follow a sine closely
+
+
+def test_tracking_weights_come_from_the_settings(small_problem):
+    from jog_prediction.model.joints import DOF_INDEX
+
+    w = small_problem.tracking_dof_weights
+    assert w[DOF_INDEX["GT1"]] == 0.0 and w[DOF_INDEX["GR2"]] == 10.0  # config/solver.yaml
+    assert w[DOF_INDEX["LeftKnee_ExtensionFlexion"]] == 1.0
+    assert np.all(w[~small_problem.tracked] == 0.0)
+
+
+def test_tracking_weights_of_unknown_dofs_are_refused(tmp_path):
+    import yaml
+    from jog_prediction.resources import config_path
+
+    cfg = yaml.safe_load(open(config_path("solver.yaml")))
+    cfg["formulation"]["tracking_dof_weights"] = {"NoSuchJoint": 1.0}
+    path = tmp_path / "solver.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    with pytest.raises(ValueError, match="unknown DOFs"):
+        FormulationSettings.load(str(path))
+
+
+def test_a_loaded_foot_must_lie_flat_across_its_width(small_problem):
+    """contact_roll: the height of the rear foot's lateral axis, bounded while the foot is loaded."""
+    import pinocchio as pin
+    from jog_prediction.model.joints import DOF_INDEX
+
+    prob = small_problem
+    kin = prob.groups[1]
+    sl = kin.rows.slice("contact_roll")
+    model, data = prob.human.model, prob.human.model.createData()
+    q = prob.human.standing_configuration().copy()
+    q[DOF_INDEX["LeftAnkle_EversionInversion"]] = 0.3
+    g = np.array(kin.function(q, np.zeros_like(q), np.zeros_like(q), kin.params[:, 0])[0]).ravel()[sl]
+    pin.framesForwardKinematics(model, data, q)
+    for k, f in enumerate(("l_sole", "r_sole")):
+        assert g[k] == pytest.approx(data.oMf[model.getFrameId(f)].rotation[2, 1], abs=1e-12)
+    assert abs(g[0]) > 0.2 and abs(g[1]) < 1e-12
+    lb, ub = kin.lbg[sl], kin.ubg[sl]
+    band = np.sin(prob.settings.contact_roll_band_rad)
+    assert lb[0, 0] == pytest.approx(-band) and ub[0, 0] == pytest.approx(band)
+    swing = [k for k, t in enumerate(kin.times) if not any(n.startswith("l_") for n in prob.plan.contact_positions(t))]
+    assert swing and np.all(np.isinf(ub[0, swing]))

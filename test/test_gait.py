@@ -181,7 +181,8 @@ def test_footholds_spaced_by_step_length_along_the_marker_direction(marker, head
     assert math.degrees(plan.heading_rad) == pytest.approx(heading_deg, abs=0.01)
     d = np.array([math.cos(plan.heading_rad), math.sin(plan.heading_rad)])
     n = np.array([-d[1], d[0]])
-    w = plan.foot_layout.half_separation_m
+    w = 0.5 * plan.step_width_m
+    assert plan.step_width_m == pytest.approx(0.06)  # config/gait.yaml: the jog's running step width
     L = plan.step_length_m
     assert [f.step_index for f in plan.footholds] == [-1, 0, 1, 2]
     assert [f.side for f in plan.footholds] == ["right", "left", "right", "left"]
@@ -210,7 +211,7 @@ def test_foot_layout_is_the_models():
         assert a.foot_length_m == pytest.approx(b.foot_length_m, abs=1e-12)
         for (pa, xa), (pb, xb) in zip(a.points_x_m, b.points_x_m):
             assert pa == pb and xa == pytest.approx(xb, abs=1e-12)
-        plan = make_gait_plan(stature_m=H, foot_layout=a)
+        plan = make_gait_plan(gait="walk", stature_m=H, foot_layout=a)  # walking: feet under the hips
         assert plan.foothold(0).y_m == pytest.approx(a.half_separation_m)
 
 

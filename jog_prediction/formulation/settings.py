@@ -26,6 +26,7 @@ class FormulationSettings:
     contact_height_band_m: float = 0.001
     contact_speed_band_mps: float = 0.01
     contact_position_band_m: float = 0.002
+    contact_roll_band_rad: float = 0.087
     friction_pyramid_mu: float = 0.7
     zmp_margin_m: float = 0.01
     acceleration_continuity_epsilon: float = 1.0
@@ -33,6 +34,7 @@ class FormulationSettings:
     flight_wrench_band_bw: float = 0.005
     kinematic_rate_hz: float = 100.0
     transfer_refinement_s: tuple[float, ...] = (0.002, 0.005, 0.01, 0.02)
+    tracking_dof_weights: tuple[tuple[str, float], ...] = ()  # (DOF name, weight); the others weigh 1
     stages: tuple[StageSettings, ...] = (StageSettings("tracking", 1.0, 0.0), StageSettings("tracking+effort", 0.5, 0.5))
     ipopt: tuple[tuple[str, Any], ...] = ()
     max_wall_time_s: float = 300.0
@@ -53,6 +55,16 @@ class FormulationSettings:
         if unknown:
             raise ValueError(f"config/solver.yaml: unknown formulation settings {sorted(unknown)}")
         kwargs: dict[str, Any] = dict(form)
+        if "tracking_dof_weights" in kwargs:
+            from ..model.joints import DOF_INDEX
+
+            raw = dict(kwargs["tracking_dof_weights"] or {})
+            bad = sorted(set(raw) - set(DOF_INDEX))
+            if bad:
+                raise ValueError(f"config/solver.yaml: tracking_dof_weights names unknown DOFs {bad}")
+            if any(not float(v) >= 0.0 for v in raw.values()):
+                raise ValueError("config/solver.yaml: tracking_dof_weights must be >= 0")
+            kwargs["tracking_dof_weights"] = tuple((k, float(v)) for k, v in raw.items())
         if "transfer_refinement_s" in kwargs:
             kwargs["transfer_refinement_s"] = tuple(float(v) for v in kwargs["transfer_refinement_s"])
         kwargs.update(ipopt=tuple(sorted(ipopt.items())), max_wall_time_s=wall,

@@ -102,7 +102,7 @@ class NodeRows:
         raise KeyError(name)
 
 
-KINEMATIC_BLOCKS = ("contact_height", "contact_velocity", "contact_position")
+KINEMATIC_BLOCKS = ("contact_height", "contact_velocity", "contact_position", "contact_roll")
 
 
 @dataclass(frozen=True, eq=False)
@@ -150,8 +150,16 @@ class StrideProblem:
     tracking_times: np.ndarray
     tracking_weights: np.ndarray
     tracking_reference: np.ndarray  # (n_track, 55)
-    tracked: np.ndarray  # (55,) bool
+    tracked: np.ndarray  # (55,) bool: the reference has the DOF
     x0: np.ndarray
+
+    @property
+    def tracking_dof_weights(self) -> np.ndarray:
+        """(55,) weight of each DOF's squared tracking error: 0 where untracked, else the settings' weight."""
+        w = np.ones(NDOF)
+        for name, value in self.settings.tracking_dof_weights:
+            w[DOF_INDEX[name]] = value
+        return w * self.tracked
 
     @property
     def node_times(self) -> np.ndarray:
@@ -269,12 +277,20 @@ def _node_functions(human: HumanModel, sym: SymbolicModel, torque: TorqueLimits,
         heights.append(pos[2])
         xys.append(pos[0:2])
         vels.append(vel)
+    # The contact points lie on the foot's midline, so they leave the foot free to roll about it while all of
+    # them touch the ground (a first run ended with a stance ankle at its eversion bound). A loaded sole is
+    # flat across its width: the height of the rear foot's lateral axis, one row per foot.
+    rolls = []
+    for side in ("left", "right"):
+        jid, _ = sym.frame_placement(FOOT_BODY_FRAMES[side])  # identity frame rotation (model builder)
+        rolls.append(kin_v.oR[jid][2, 1])
     kin_rows = NodeRows((
         ("contact_height", len(CONTACT_FRAMES)),
         ("contact_velocity", 3 * len(CONTACT_FRAMES)),
         ("contact_position", 2 * len(CONTACT_FRAMES)),
+        ("contact_roll", 2),
     ))
-    gk = ca.vertcat(ca.vertcat(*heights), ca.vertcat(*vels), ca.vertcat(*xys))
+    gk = ca.vertcat(ca.vertcat(*heights), ca.vertcat(*vels), ca.vertcat(*xys), ca.vertcat(*rolls))
     kin_fn = ca.Function("stride_kinematics", [q, v, a, p], [gk, ca.SX(0, 1)], ["q", "v", "a", "p"], ["g", "tau_n"])
     sample_fn = ca.Function("stride_sample", [q, v, a, p], [tau, WL, WR, W], ["q", "v", "a", "p"],
                             ["tau", "W_left", "W_right", "W"])
@@ -315,6 +331,11 @@ def _kinematic_bounds(rows: NodeRows, plan: GaitPlan, t: float,
             ub[ps.start + 2 * k: ps.start + 2 * k + 2] = (x + d, y + d)
         else:
             lb[hs.start + k] = 0.0
+    rs = rows.slice("contact_roll")
+    band = np.sin(settings.contact_roll_band_rad)
+    for k, prefix in enumerate(("l_", "r_")):
+        if any(name.startswith(prefix) for name in loaded):
+            lb[rs.start + k], ub[rs.start + k] = -band, band
     return lb, ub
 
 
@@ -386,9 +407,9 @@ def build_stride_problem(human: HumanModel, plan: GaitPlan, reference: Reference
 
     quad = basis.quadrature(settings.tracking_quadrature_per_span)
     ref_track = np.asarray(reference(quad.times_s), dtype=float)
-    # initial guess: the reference fitted by the spline, clipped into the limits
+    # initial guess: the reference fitted by the spline with the stride's continuity, clipped into the limits
     t_fit = np.linspace(0.0, T, 8 * n)
-    P0 = basis.fit(t_fit, np.asarray(reference(t_fit), dtype=float))
+    P0 = periodic_fit(basis, t_fit, np.asarray(reference(t_fit), dtype=float))
     x0 = np.clip(P0.T.reshape(-1), lbx, ubx)
     return StrideProblem(
         human=human, plan=plan, settings=settings, basis=basis, groups=groups, sample_function=sample_fn,
@@ -396,6 +417,26 @@ def build_stride_problem(human: HumanModel, plan: GaitPlan, reference: Reference
         tracking_reference=ref_track, tracked=np.asarray(tracked, dtype=bool),
         x0=x0,
     )
+
+
+def periodic_fit(basis: BSplineBasis, t: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Least-squares control points (n_ctrl, 55) for y(t) with q, q', q'' equal at both ends (q of GT1 free).
+
+    A plain fit of the clamped spline leaves end accelerations of a few hundred rad/s^2 that differ between
+    t = 0 and T: the first stage then spent most of its iterations on the continuity rows alone.
+    """
+    T = basis.duration_s
+    B = basis.matrices(np.asarray(t, dtype=float))[0]
+    E0, E1, E2 = basis.matrices(np.array([0.0, T]))
+    C_all = np.stack([E0[0] - E0[1], E1[0] - E1[1], E2[0] - E2[1]])
+    n = basis.n_ctrl
+    P = np.zeros((n, y.shape[1]))
+    for d in range(y.shape[1]):
+        C = C_all[1:] if d == DOF_INDEX["GT1"] else C_all
+        K = np.block([[B.T @ B, C.T], [C, np.zeros((len(C), len(C)))]])
+        rhs = np.concatenate([B.T @ y[:, d], np.zeros(len(C))])
+        P[:, d] = np.linalg.solve(K, rhs)[:n]
+    return P
 
 
 def continuity_rows(problem: StrideProblem, P: ca.MX) -> tuple[ca.MX, np.ndarray, np.ndarray]:

@@ -45,6 +45,8 @@ class GaitConfig:
     step_length_range_H: tuple[float, float]
     patterns: tuple[tuple[str, ContactPattern], ...]
     walk_step_length_m: float
+    # lateral distance between the left and right foot centrelines, per gait; None: the hip joint separation
+    step_widths_m: tuple[tuple[str, float | None], ...]
     sources: tuple[tuple[str, str], ...]
 
     def pattern(self, gait: str) -> ContactPattern:
@@ -81,7 +83,14 @@ def _load(path: str) -> GaitConfig:
     ]
     for gait in GAITS:
         sources += [(f"{gait}_double_support", g[gait]["double_support_source"]),
-                    (f"{gait}_stance", g[gait]["stance_source"])]
+                    (f"{gait}_stance", g[gait]["stance_source"]),
+                    (f"{gait}_step_width", g[gait]["step_width_source"])]
+    widths = []
+    for gait in GAITS:
+        w = g[gait]["step_width_m"]
+        if w is not None and not (isinstance(w, (int, float)) and 0.0 <= float(w) < 0.5):
+            raise ValueError(f"gait.yaml: gaits.{gait}.step_width_m must be null or in [0, 0.5) m, got {w!r}")
+        widths.append((gait, None if w is None else float(w)))
     return GaitConfig(
         default_gait=str(d["gait"]),
         default_formulation=str(d["formulation"]),
@@ -98,6 +107,7 @@ def _load(path: str) -> GaitConfig:
         step_length_range_H=(float(lim["step_length_H"][0]), float(lim["step_length_H"][1])),
         patterns=tuple((k, _pattern(g[k])) for k in GAITS),
         walk_step_length_m=float(g["walk"]["step_length_m"]),
+        step_widths_m=tuple(widths),
         sources=tuple(sources),
     )
 
@@ -210,6 +220,14 @@ class GaitPlan:
     @property
     def double_support_fraction(self) -> float:
         return self.contact_pattern.double_support_fraction
+
+    @property
+    def step_width_m(self) -> float:
+        """Lateral distance between the left and right foot centrelines (of the first left foothold from the
+        start line, doubled)."""
+        f = self.foothold(0)
+        n = (-math.sin(self.heading_rad), math.cos(self.heading_rad))
+        return 2.0 * abs(f.x_m * n[0] + f.y_m * n[1])
 
     @property
     def marker_distance_m(self) -> float:
@@ -373,12 +391,15 @@ def make_gait_plan(
     # every foothold whose ground contact [k T/2, k T/2 + duty T] touches the plan's window [0, duration]
     beta = pattern.duty_factor
     indices = [k for k in range(-4, 6) if k * T / 2 <= duration + _TIME_TOL_S and k * T / 2 + beta * T >= -_TIME_TOL_S]
-    poses = foot_poses(path, L, heading, layout.half_separation_m, indices)
+    width = dict(c.step_widths_m)[gait]
+    half_width = layout.half_separation_m if width is None else 0.5 * width
+    poses = foot_poses(path, L, heading, half_width, indices)
     footholds = tuple(_foothold(pose, layout, T, beta) for pose in poses)
 
     sources = (("step_length_m", step_source),
                ("double_support_fraction", c.source(f"{gait}_double_support")),
                ("stance_contacts", c.source(f"{gait}_stance")),
+               ("step_width", c.source(f"{gait}_step_width")),
                ("speed_limits", c.source("speed_limits")),
                ("skill_level", c.source("skill_level")),
                ("step_length_limits", c.source("step_length_limits")),

@@ -141,7 +141,7 @@ class StrideNLP:
         # constant pieces: tracking objective f1 = sum_q w_q sum_i m_i (Bt P - ref)^2
         Bt = problem.basis.matrices(problem.tracking_times)[0]
         wq = problem.tracking_weights
-        m = problem.tracked.astype(float)
+        m = problem.tracking_dof_weights  # 0 for the untracked DOFs
         self.track_H_dof = 2.0 * (Bt.T * wq) @ Bt  # (n, n), times m_i for DOF i
         self.track_lin = 2.0 * (Bt.T * wq) @ problem.tracking_reference  # (n, 55)
         self.track_const = float(np.sum(wq[:, None] * problem.tracking_reference**2 * m[None, :]))
@@ -203,7 +203,7 @@ class StrideNLP:
         ti, tj, tl = np.meshgrid(np.flatnonzero(self.track_mask), np.arange(n), np.arange(n), indexing="ij")
         keep = tj <= tl
         self._ttarget = lookup[ti[keep] * n + tj[keep], ti[keep] * n + tl[keep]]
-        self._tvals = self.track_H_dof[tj[keep], tl[keep]]
+        self._tvals = self.track_H_dof[tj[keep], tl[keep]] * self.track_mask[ti[keep]]
         assert np.all(self._ttarget >= 0)
         self._buffers = {}
 
@@ -350,8 +350,8 @@ class StrideNLP:
             f2 = f2 + ca.mtimes(eff, ca.DM(gr.effort_weights))
         Bt = ca.DM(self.problem.basis.matrices(self.problem.tracking_times)[0])
         mask = ca.DM(np.tile(self.track_mask, (len(self.problem.tracking_times), 1)))
-        E = (ca.mtimes(Bt, P) - ca.DM(self.problem.tracking_reference)) * mask
-        f1 = ca.sum1(ca.mtimes(ca.DM(self.problem.tracking_weights).T, E**2).T)
+        E = ca.mtimes(Bt, P) - ca.DM(self.problem.tracking_reference)
+        f1 = ca.sum1(ca.mtimes(ca.DM(self.problem.tracking_weights).T, mask * E**2).T)
         g = ca.vertcat(*gs, ca.mtimes(ca.DM(self.Gc), X))
         return X, w, w[0] * f1 + w[1] * f2, g
 
