@@ -8,6 +8,9 @@ samples of different topics by exact stamp equality.
 ZMP where it is undefined: ``Motion.zmp`` is nan while the feet carry no vertical load (flight). Such
 samples are *skipped* on ``/jog_planner/zmp``: a PointStamped has no validity flag and nan coordinates break
 RViz and naive consumers. :func:`zmp_from_points` rebuilds the nan entries from the missing stamps.
+
+Skeleton markers (``/jog_planner/skeleton``): :func:`skeleton_marker_arrays` draws a
+``jog_prediction.analysis.skeleton.Skeleton`` as one MarkerArray per sample (see ``docs/skeleton.md``).
 """
 from __future__ import annotations
 
@@ -18,10 +21,11 @@ from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
-from geometry_msgs.msg import PointStamped, WrenchStamped
+from geometry_msgs.msg import Point, PointStamped, WrenchStamped
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Header, String
+from std_msgs.msg import ColorRGBA, Header, String
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from visualization_msgs.msg import Marker, MarkerArray
 
 from jog_msgs_py.topics import WORLD_FRAME
 
@@ -129,6 +133,110 @@ def json_message(payload: Mapping[str, Any] | str) -> String:
         json.loads(payload)  # refuse to publish something consumers cannot parse
         return String(data=payload)
     return String(data=json.dumps(payload, allow_nan=False, separators=(",", ":")))
+
+
+# --- skeleton -> markers --------------------------------------------------------------------------------
+
+# Namespaces and ids of the skeleton markers: fixed, so that each sample's array replaces the previous one.
+SKELETON_NS_SEGMENTS = "skeleton/segments"  # id 0, LINE_LIST: one line per segment
+SKELETON_NS_JOINTS = "skeleton/joints"  # id 0, SPHERE_LIST: one sphere per anatomical joint
+SKELETON_NS_GRF = "skeleton/grf"  # id 0 = left foot, id 1 = right foot, ARROW
+SKELETON_NS_ZMP = "skeleton/zmp"  # id 0, SPHERE
+GRF_MARKER_IDS = {"left": 0, "right": 1}
+SEGMENT_WIDTH_M = 0.02  # LINE_LIST line width (scale.x)
+JOINT_DIAMETER_M = 0.04  # SPHERE_LIST sphere diameter (scale.x = y = z)
+GRF_SHAFT_DIAMETER_M = 0.015  # ARROW with two points: scale.x = shaft diameter,
+GRF_HEAD_DIAMETER_M = 0.04  # scale.y = head diameter,
+GRF_HEAD_LENGTH_M = 0.05  # scale.z = head length
+ZMP_DIAMETER_M = 0.05
+_COLOURS = {
+    SKELETON_NS_SEGMENTS: (0.85, 0.85, 0.85, 1.0),
+    SKELETON_NS_JOINTS: (0.2, 0.4, 1.0, 1.0),
+    "left": (1.0, 0.25, 0.25, 0.9),  # port red
+    "right": (0.25, 0.85, 0.25, 0.9),  # starboard green
+    SKELETON_NS_ZMP: (1.0, 0.85, 0.0, 1.0),
+}
+
+
+def _colour(key: str) -> ColorRGBA:
+    r, g, b, a = _COLOURS[key]
+    return ColorRGBA(r=r, g=g, b=b, a=a)
+
+
+def _points(xyz: np.ndarray) -> list[Point]:
+    return [Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in np.asarray(xyz, dtype=np.float64)]
+
+
+def _marker(header: Header, ns: str, marker_id: int, marker_type: int) -> Marker:
+    m = Marker(header=header, ns=ns, id=marker_id, type=marker_type, action=Marker.ADD)
+    m.pose.orientation.w = 1.0  # identity: the points are world coordinates
+    return m
+
+
+def _deleted(header: Header, ns: str, marker_id: int, marker_type: int) -> Marker:
+    return Marker(header=header, ns=ns, id=marker_id, type=marker_type, action=Marker.DELETE)
+
+
+def skeleton_marker_arrays(skeleton, start_stamp: Time | int, frame_id: str = WORLD_FRAME, *,
+                           metres_per_bw: float = 1.0) -> list[MarkerArray]:
+    """One ``visualization_msgs/MarkerArray`` per sample of a Skeleton, every marker stamped start + t.
+
+    Each array holds the same namespaces and ids, so a viewer replaces the previous sample's markers:
+
+    - ``skeleton/segments`` id 0: LINE_LIST, two points per segment (parent, child), width
+      ``SEGMENT_WIDTH_M`` (2 cm);
+    - ``skeleton/joints`` id 0: SPHERE_LIST, one point per anatomical joint (``skeleton.joint_names``
+      order), diameter ``JOINT_DIAMETER_M`` (4 cm);
+    - ``skeleton/grf`` id 0 (left foot), id 1 (right foot): ARROW given by two points, from the foot's
+      centre of pressure to COP + force * ``metres_per_bw`` / body weight: **1 m per body weight** by
+      default (so a 2.5 BW running peak is a 2.5 m arrow); shaft 1.5 cm, head 4 cm wide and 5 cm long.
+      While a foot is unloaded the array carries action DELETE for its id instead (nothing is drawn);
+    - ``skeleton/zmp`` id 0: SPHERE of diameter ``ZMP_DIAMETER_M`` (5 cm) at the ZMP; action DELETE
+      while the ZMP is undefined (nan).
+
+    Poses are identity, points are in ``frame_id`` (``world``); lifetime 0 (until replaced).
+    """
+    if metres_per_bw <= 0.0:
+        raise ValueError(f"metres_per_bw must be > 0, got {metres_per_bw}")
+    scale = float(metres_per_bw) / float(skeleton.body_weight_n)
+    joints = np.asarray(skeleton.joint_positions, dtype=np.float64)
+    points = np.asarray(skeleton.points, dtype=np.float64)
+    seg = np.asarray(skeleton.segments, dtype=int).reshape(-1, 2)
+    out = []
+    for k, stamp in enumerate(sample_stamps_ns(skeleton.time_s, start_stamp)):
+        header = _header(int(stamp), frame_id)
+        lines = _marker(header, SKELETON_NS_SEGMENTS, 0, Marker.LINE_LIST)
+        lines.scale.x = SEGMENT_WIDTH_M
+        lines.color = _colour(SKELETON_NS_SEGMENTS)
+        lines.points = _points(points[k][seg.reshape(-1)])
+        spheres = _marker(header, SKELETON_NS_JOINTS, 0, Marker.SPHERE_LIST)
+        spheres.scale.x = spheres.scale.y = spheres.scale.z = JOINT_DIAMETER_M
+        spheres.color = _colour(SKELETON_NS_JOINTS)
+        spheres.points = _points(joints[k])
+        markers = [lines, spheres]
+        for foot in skeleton.feet:
+            marker_id = GRF_MARKER_IDS[foot.side]
+            cop = foot.cop[k]
+            if not (foot.loaded[k] and np.all(np.isfinite(cop))):
+                markers.append(_deleted(header, SKELETON_NS_GRF, marker_id, Marker.ARROW))
+                continue
+            arrow = _marker(header, SKELETON_NS_GRF, marker_id, Marker.ARROW)
+            arrow.scale.x, arrow.scale.y, arrow.scale.z = (GRF_SHAFT_DIAMETER_M, GRF_HEAD_DIAMETER_M,
+                                                           GRF_HEAD_LENGTH_M)
+            arrow.color = _colour(foot.side)
+            arrow.points = _points(np.stack([cop, cop + scale * np.asarray(foot.force[k], dtype=np.float64)]))
+            markers.append(arrow)
+        zmp = np.asarray(skeleton.zmp[k], dtype=np.float64)
+        if np.all(np.isfinite(zmp)):
+            ball = _marker(header, SKELETON_NS_ZMP, 0, Marker.SPHERE)
+            ball.pose.position.x, ball.pose.position.y, ball.pose.position.z = (float(v) for v in zmp)
+            ball.scale.x = ball.scale.y = ball.scale.z = ZMP_DIAMETER_M
+            ball.color = _colour(SKELETON_NS_ZMP)
+            markers.append(ball)
+        else:
+            markers.append(_deleted(header, SKELETON_NS_ZMP, 0, Marker.SPHERE))
+        out.append(MarkerArray(markers=markers))
+    return out
 
 
 # --- messages -> arrays ---------------------------------------------------------------------------------

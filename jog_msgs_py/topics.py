@@ -84,15 +84,17 @@ GRF_RIGHT = Topic("/jog_planner/grf/right", "geometry_msgs/msg/WrenchStamped", _
                   "ground reaction on the right foot, frame world, moment about the world origin")
 ZMP = Topic("/jog_planner/zmp", "geometry_msgs/msg/PointStamped", _SAMPLED,
             "zero moment point, frame world (no sample while the feet carry no vertical load)")
+SKELETON = Topic("/jog_planner/skeleton", "visualization_msgs/msg/MarkerArray", _SAMPLED,
+                 "stick figure per sample: segments, joints, GRF arrows at the feet, ZMP (frame world)")
 ROBOT_DESCRIPTION = Topic("/robot_description", "std_msgs/msg/String", _LATCHED,
                           "URDF of the exact model solved")
 
 ALL_TOPICS: tuple[Topic, ...] = (TASK, CANCEL, STATUS, RESULT, TRAJECTORY, JOINT_STATES, GRF_LEFT, GRF_RIGHT,
-                                 ZMP, ROBOT_DESCRIPTION)
+                                 ZMP, SKELETON, ROBOT_DESCRIPTION)
 TOPICS: dict[str, Topic] = {t.name: t for t in ALL_TOPICS}
 # A bag holds every output topic; the inputs (task, cancel) are not needed to recompute the motion.
 BAG_TOPICS: tuple[Topic, ...] = (ROBOT_DESCRIPTION, STATUS, TRAJECTORY, RESULT, JOINT_STATES, GRF_LEFT,
-                                 GRF_RIGHT, ZMP)
+                                 GRF_RIGHT, ZMP, SKELETON)
 
 WORLD_FRAME = "world"
 

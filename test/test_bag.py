@@ -69,7 +69,8 @@ def bag(motion, tmp_path_factory) -> Path:
 def _expected_counts() -> dict[str, int]:
     n_zmp = N - (FLIGHT.stop - FLIGHT.start)
     return {T.ROBOT_DESCRIPTION.name: 1, T.STATUS.name: len(EVENTS), T.TRAJECTORY.name: 1, T.RESULT.name: 1,
-            T.JOINT_STATES.name: N, T.GRF_LEFT.name: N, T.GRF_RIGHT.name: N, T.ZMP.name: n_zmp}
+            T.JOINT_STATES.name: N, T.GRF_LEFT.name: N, T.GRF_RIGHT.name: N, T.ZMP.name: n_zmp,
+            T.SKELETON.name: N}
 
 
 def _stamps(motion) -> np.ndarray:
@@ -183,6 +184,8 @@ def test_mcap_and_rclpy_read_the_bag(bag, motion):
             assert rec.log_time == rec.publish_time
             if hasattr(msg, "header"):
                 assert rec.log_time == msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+            elif hasattr(msg, "markers"):  # MarkerArray: every marker carries the sample's stamp
+                assert {rec.log_time} == {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in msg.markers}
             else:
                 assert rec.log_time == T0_NS
             if ch.topic == T.JOINT_STATES.name:
@@ -291,7 +294,7 @@ def test_topics_and_qos_profiles():
     names = {t.name for t in T.ALL_TOPICS}
     assert names == {"/jog_planner/task", "/jog_planner/cancel", "/jog_planner/status", "/jog_planner/result",
                      "/jog_planner/trajectory", "/joint_states", "/jog_planner/grf/left",
-                     "/jog_planner/grf/right", "/jog_planner/zmp", "/robot_description"}
+                     "/jog_planner/grf/right", "/jog_planner/zmp", "/jog_planner/skeleton", "/robot_description"}
     assert names - {t.name for t in T.BAG_TOPICS} == {"/jog_planner/task", "/jog_planner/cancel"}
     assert T.STATUS.qos.depth == 50 and T.TASK.qos.depth == 10
     for t in T.ALL_TOPICS:

@@ -62,6 +62,7 @@ if motion:
     from geometry_msgs.msg import PointStamped, WrenchStamped
     from sensor_msgs.msg import JointState
     from trajectory_msgs.msg import JointTrajectory
+    from visualization_msgs.msg import MarkerArray
     latched = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
     def keep(topic):
@@ -72,7 +73,7 @@ if motion:
     for topic, typ, qos in ((T.ROBOT_DESCRIPTION, String, latched), (T.TRAJECTORY, JointTrajectory, latched),
                             (T.RESULT, String, latched), (T.JOINT_STATES, JointState, deep),
                             (T.GRF_LEFT, WrenchStamped, deep), (T.GRF_RIGHT, WrenchStamped, deep),
-                            (T.ZMP, PointStamped, deep)):
+                            (T.ZMP, PointStamped, deep), (T.SKELETON, MarkerArray, deep)):
         node.create_subscription(typ, topic.name, keep(topic.name), qos)
 task_pub = node.create_publisher(String, T.TASK.name, T.qos_profile(T.TASK))
 cancel_pub = node.create_publisher(String, T.CANCEL.name, T.qos_profile(T.CANCEL))
@@ -118,6 +119,7 @@ for line in sys.stdin:
                 "joint_states_effort": [list(m.effort) for m in js],
                 "grf_left_fz": [m.wrench.force.z for m in got.get(T.GRF_LEFT.name, [])],
                 "zmp_stamps": [stamp(m) for m in got.get(T.ZMP.name, [])],
+                "skeleton_stamps": [sorted({stamp(x) for x in m.markers}) for m in got.get(T.SKELETON.name, [])],
                 "trajectory_points": [len(m.points) for m in traj],
                 "trajectory_stamp": [stamp(m) for m in traj],
                 "robot_description": [m.data for m in got.get(T.ROBOT_DESCRIPTION.name, [])],
@@ -178,7 +180,7 @@ from std_msgs.msg import String
 status = node.create_publisher(String, T.STATUS.name, T.qos_profile(T.STATUS))
 output = MotionOutput(node, PlannerConfig.from_parameters(params))
 subs = (output.robot_description, output.trajectory, output.result, output.joint_states, output.grf_left,
-        output.grf_right, output.zmp, status)
+        output.grf_right, output.zmp, output.skeleton, status)
 deadline = time.monotonic() + 20
 while min(p.get_subscription_count() for p in subs) == 0 and time.monotonic() < deadline:
     time.sleep(0.05)
@@ -491,10 +493,11 @@ def test_publication_path_of_a_solved_motion(tmp_path):
     assert result["success"] is True and result["bag_path"] == str(bag) == succeeded["bag_path"]
     assert result["peak_grf_bw"]["left"] == pytest.approx(83.26 * 9.81 / 2 / (83.26 * 9.81))
     want = {T.ROBOT_DESCRIPTION.name: 1, T.TRAJECTORY.name: 1, T.RESULT.name: 1, T.JOINT_STATES.name: n,
-            T.GRF_LEFT.name: n, T.GRF_RIGHT.name: n, T.ZMP.name: n}
+            T.GRF_LEFT.name: n, T.GRF_RIGHT.name: n, T.ZMP.name: n, T.SKELETON.name: n}
     # the subscriber in another process got exactly what was published
     assert rep["report"] == want
     assert rep["joint_states_stamps"] == list(stamps) == rep["zmp_stamps"]
+    assert rep["skeleton_stamps"] == [[int(s)] for s in stamps]
     np.testing.assert_array_equal(np.array(rep["joint_states_position"]), np.tile(out["q0"], (n, 1)))
     np.testing.assert_allclose(np.array(rep["joint_states_effort"])[0], out["tau0"])
     assert rep["trajectory_points"] == [n] and rep["trajectory_stamp"] == [t0]
@@ -511,6 +514,7 @@ def test_publication_path_of_a_solved_motion(tmp_path):
             got.setdefault(c.topic, []).append((ts, jazzy.deserialize_cdr(raw, c.msgtype)))
     assert [ts for ts, _ in got[T.JOINT_STATES.name]] == list(stamps)
     assert [ts for ts, _ in got[T.ZMP.name]] == list(stamps)
+    assert [ts for ts, _ in got[T.SKELETON.name]] == list(stamps)
     np.testing.assert_array_equal(np.array([m.position for _, m in got[T.JOINT_STATES.name]]),
                                   np.tile(out["q0"], (n, 1)))
     np.testing.assert_array_equal(np.array([m.wrench.force.z for _, m in got[T.GRF_LEFT.name]]),

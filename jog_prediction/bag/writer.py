@@ -419,11 +419,14 @@ def write_motion_bag(motion, bag_dir: str | os.PathLike[str], start_stamp_ns: in
     Topics: /robot_description, /jog_planner/status (``status_events``: JSON strings or dicts, stamped at
     the start stamp, or ``(stamp_ns, event)`` pairs), /jog_planner/trajectory, /jog_planner/result
     (``result_json``; a minimal summary of ``motion.summary`` when None), then every sample of
-    /joint_states, /jog_planner/grf/left, /jog_planner/grf/right and /jog_planner/zmp (no sample where the
-    ZMP is undefined). Samples are written at the motion's own rate: resampling is the caller's job, and a
-    ``sample_rate_hz`` that disagrees with the motion is an error rather than a silent mismatch.
+    /joint_states, /jog_planner/grf/left, /jog_planner/grf/right, /jog_planner/zmp (no sample where the
+    ZMP is undefined) and /jog_planner/skeleton (one MarkerArray per sample, from
+    :func:`jog_prediction.analysis.skeleton.skeleton_from_motion`). Samples are written at the motion's own
+    rate: resampling is the caller's job, and a ``sample_rate_hz`` that disagrees with the motion is an
+    error rather than a silent mismatch.
     """
     from jog_msgs_py import conversions as C
+    from jog_prediction.analysis.skeleton import skeleton_from_motion
 
     bag_id = validate_bag_id(motion.task_id if bag_id is None else bag_id)
     start_stamp_ns = int(start_stamp_ns)
@@ -444,7 +447,8 @@ def write_motion_bag(motion, bag_dir: str | os.PathLike[str], start_stamp_ns: in
     msgs.append((t0, T.RESULT.name, C.json_message(result_json)))
     for topic, series in ((T.JOINT_STATES, C.joint_states(motion, t0)),
                           (T.GRF_LEFT, C.wrenches(motion.grf_left, motion.time_s, t0)),
-                          (T.GRF_RIGHT, C.wrenches(motion.grf_right, motion.time_s, t0))):
+                          (T.GRF_RIGHT, C.wrenches(motion.grf_right, motion.time_s, t0)),
+                          (T.SKELETON, C.skeleton_marker_arrays(skeleton_from_motion(motion), t0))):
         msgs += [(int(s), topic.name, m) for s, m in zip(stamps, series)]
     msgs += [(C.to_ns(m.header.stamp), T.ZMP.name, m) for m in C.zmp_points(motion.zmp, motion.time_s, t0)]
     # Stable sort: one log-time-ordered file (what a recorder produces), ties kept in the order above.

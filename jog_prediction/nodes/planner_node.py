@@ -18,8 +18,9 @@ A thin adapter over :func:`jog_prediction.pipeline.predict`:
 * On success (:meth:`MotionOutput.deliver`, the one publication path): the bag ``<bag_dir>/<id>/`` is
   written with :func:`write_motion_bag` when ``record`` is true, then ``/robot_description``,
   ``/jog_planner/trajectory`` and ``/jog_planner/result`` (transient_local) are published, then
-  ``/joint_states``, ``/jog_planner/grf/left|right`` and ``/jog_planner/zmp`` are streamed at the motion's
-  pace with stamps in motion time (start = ``result.start_stamp_ns``, the same stamps as in the bag).
+  ``/joint_states``, ``/jog_planner/grf/left|right``, ``/jog_planner/zmp`` and ``/jog_planner/skeleton``
+  (MarkerArray) are streamed at the motion's pace with stamps in motion time (start =
+  ``result.start_stamp_ns``, the same stamps as in the bag).
   ``/jog_planner/result`` is published for failed tasks as well (``success: false`` and the reason); a
   cancelled task has no result.
 
@@ -170,6 +171,7 @@ class MotionOutput:
         from sensor_msgs.msg import JointState
         from std_msgs.msg import String
         from trajectory_msgs.msg import JointTrajectory
+        from visualization_msgs.msg import MarkerArray
 
         self.node = node
         self.config = config
@@ -181,6 +183,7 @@ class MotionOutput:
         self.grf_left = pub(WrenchStamped, T.GRF_LEFT.name, qos_profile(T.GRF_LEFT))
         self.grf_right = pub(WrenchStamped, T.GRF_RIGHT.name, qos_profile(T.GRF_RIGHT))
         self.zmp = pub(PointStamped, T.ZMP.name, qos_profile(T.ZMP))
+        self.skeleton = pub(MarkerArray, T.SKELETON.name, qos_profile(T.SKELETON))
 
     def publish_result(self, summary: ResultSummary) -> None:
         self.result.publish(summary.to_msg())
@@ -192,10 +195,12 @@ class MotionOutput:
 
         Order: the bag (written under a temporary name, renamed when complete; its status topic holds
         ``status_events`` + the succeeded event), then the latched topics (robot_description, trajectory,
-        result), then every sample of joint_states / grf left / grf right / zmp, paced at the motion's own
-        time when ``pace`` (a whole stride is then played once, in real time), stamped start + time_s.
+        result), then every sample of joint_states / grf left / grf right / zmp / skeleton, paced at the
+        motion's own time when ``pace`` (a whole stride is then played once, in real time), stamped
+        start + time_s.
         ``stop()`` returning True ends the stream early (node shutdown)."""
         from jog_msgs_py import conversions as C
+        from jog_prediction.analysis.skeleton import skeleton_from_motion
         from jog_prediction.bag import write_motion_bag
 
         cfg = self.config
@@ -218,6 +223,7 @@ class MotionOutput:
         left = C.wrenches(motion.grf_left, motion.time_s, t0)
         right = C.wrenches(motion.grf_right, motion.time_s, t0)
         zmp = {C.to_ns(p.header.stamp): p for p in C.zmp_points(motion.zmp, motion.time_s, t0)}
+        skeleton = C.skeleton_marker_arrays(skeleton_from_motion(motion), t0)
         stamps = C.sample_stamps_ns(motion.time_s, t0)
         wall0 = time.monotonic()
         for i, stamp in enumerate(stamps):
@@ -233,6 +239,7 @@ class MotionOutput:
             point = zmp.get(int(stamp))
             if point is not None:
                 self.zmp.publish(point)
+            self.skeleton.publish(skeleton[i])
         return succeeded, summary
 
 
