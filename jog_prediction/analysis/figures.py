@@ -1,5 +1,15 @@
-"""Thesis-style figures (ch. 4) of one or several motions overlaid: hip/knee torques and angles, 3-axis GRF
-per foot in body weights, and stick-figure slices at 0, 25, 50, 75, 100 % T.
+"""Thesis-style figures (ch. 4) of one or several motions overlaid, at print quality.
+
+- ``joint_angles.png`` / ``joint_torques.png`` (optionally ``joint_torques_per_kg.png``): sagittal-plane
+  angle (deg) and torque (N*m, or N*m per kg of the subject's mass) of the hip, knee and ankle, left and
+  right, against % of the motion;
+- ``grf.png``: the three ground-reaction-force components (vertical, fore-aft, lateral) of each foot in body
+  weights against % of the motion;
+- ``slices_<label>.png``: stick figures of each motion at 0, 25, 50, 75, 100 % T.
+
+Every line figure overlays all the motions given, one colour and line style per motion (distinct in grey
+print too) and one figure legend naming each. Figures are sized for a report's text width (7 in) with fonts
+of 7-10.5 pt at that size and saved at 300 dpi, so they print at 100 % without rescaling.
 
 Only matplotlib's object API with the Agg canvas is used (no pyplot): nothing here touches a global backend
 or needs a display, so it runs in ROS nodes, CI and threads alike. World axes are REP-103 (x forward, y left,
@@ -9,36 +19,49 @@ from __future__ import annotations
 
 import re
 from pathlib import Path
-from typing import Sequence
+from typing import Callable, Sequence
 
 import matplotlib as mpl
 import numpy as np
 import pinocchio as pin
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 from ..motion import Motion
 from .audit import DEFAULT_CONTACT_FRAMES, ROOT_DOFS, dof_permutation, load_urdf_model
+from .metrics import subject_mass_kg, subject_weight_n
 
-DPI = 200
+DPI = 300  # print quality; save_figures never writes less
+WIDTH_IN = 7.0  # a report's text width: the figures print at 100 % there
+MIN_FONT_PT = 7.0  # the smallest text in any figure, at WIDTH_IN
 SLICE_FRACTIONS = (0.0, 0.25, 0.5, 0.75, 1.0)
 STYLE = {
-    "font.size": 11, "axes.titlesize": 12, "axes.labelsize": 11, "legend.fontsize": 9,
-    "xtick.labelsize": 10, "ytick.labelsize": 10, "axes.grid": True, "grid.alpha": 0.3, "lines.linewidth": 1.8,
+    "font.size": 9, "axes.titlesize": 9, "axes.labelsize": 8.5, "legend.fontsize": 8.5,
+    "legend.title_fontsize": 8.5, "figure.titlesize": 10.5, "xtick.labelsize": 8, "ytick.labelsize": 8,
+    "axes.grid": True, "grid.alpha": 0.3, "lines.linewidth": 1.4, "axes.linewidth": 0.8,
+    "savefig.dpi": DPI, "figure.dpi": 100,
 }
+SIDES = ("left", "right")
 SIDE_PREFIX = {"left": "Left", "right": "Right"}
-# (DOF suffix, joint, torque label, angle label): the sign names follow "first motion named is positive"
-HIP_KNEE = (
-    ("Hip_FlexionExtension", "hip", "flexion (+) / extension (−)"),
-    ("Knee_ExtensionFlexion", "knee", "extension (+) / flexion (−)"),
+# (DOF suffix, joint, positive motion, negative motion): "the first motion named is positive" (model/joints.py)
+SAGITTAL_JOINTS = (
+    ("Hip_FlexionExtension", "hip", "flexion", "extension"),
+    ("Knee_ExtensionFlexion", "knee", "extension", "flexion"),
+    ("Ankle_DorsiPlantarFlexion", "ankle", "dorsiflexion", "plantarflexion"),
 )
+# (world axis, component, y label)
 GRF_AXES = (
-    (2, "vertical", "vertical GRF (BW), + up"),
-    (0, "fore-aft", "fore-aft GRF (BW), + forward"),
-    (1, "lateral", "lateral GRF (BW), + left (world y)"),
+    (2, "vertical", "vertical GRF (BW)\n+ up"),
+    (0, "fore-aft", "fore-aft GRF (BW)\n+ forward (propulsion)"),
+    (1, "lateral", "lateral GRF (BW)\n+ left (world y)"),
 )
+QUANTITY_UNITS = {"angle": "deg", "torque": "N·m", "torque_per_kg": "N·m/kg"}
+X_LABEL = "motion (% of duration T)"
+LINE_STYLES = ("-", "--", "-.", ":")
 LOAD_FRAMES = ("backpack", "left_hand_load")
 SIDE_COLOURS = {"left": "tab:blue", "right": "tab:red", "mid": "0.25"}
+MOTION_GID = "motion"  # the gid of every data line (the zero lines have none): what tests count
 
 
 def _percent(m: Motion) -> np.ndarray:
@@ -52,65 +75,101 @@ def _new_figure(w: float, h: float) -> Figure:
     return fig
 
 
-def _colours(n: int) -> list:
+def motion_styles(n: int) -> list[dict]:
+    """Colour and line style of each of ``n`` overlaid motions: tab10 colours, line styles cycling too."""
     cycle = mpl.colormaps["tab10"]
-    return [cycle(i % 10) for i in range(n)]
+    return [{"color": cycle(i % 10), "linestyle": LINE_STYLES[i % len(LINE_STYLES)]} for i in range(n)]
 
 
 def _finish_percent_axes(axes) -> None:
     for ax in np.ravel(axes):
         ax.set_xlim(0.0, 100.0)
-        ax.axhline(0.0, color="0.5", lw=0.8, zorder=0)
+        ax.xaxis.set_major_locator(mpl.ticker.MultipleLocator(25))
+        ax.yaxis.set_major_locator(MaxNLocator(5))
+        ax.axhline(0.0, color="0.5", lw=0.7, zorder=0)
     for ax in np.atleast_2d(axes)[-1]:
-        ax.set_xlabel("time (% of motion T)")
+        ax.set_xlabel(X_LABEL)
 
 
-def plot_hip_knee(motions: Sequence[Motion], labels: Sequence[str], quantity: str) -> Figure:
-    """``quantity`` "torque" (N*m) or "angle" (deg): 2 x 2 panels, hip/knee rows, left/right columns."""
-    if quantity not in ("torque", "angle"):
-        raise ValueError(f"quantity must be 'torque' or 'angle', got {quantity!r}")
+def _motion_legend(fig: Figure, styles: Sequence[dict], labels: Sequence[str]) -> None:
+    """One legend for the whole figure, below the panels, naming each motion."""
+    handles = [mpl.lines.Line2D([], [], **st) for st in styles]
+    fig.legend(handles, list(labels), loc="outside lower center", ncol=min(len(labels), 3), title="bag",
+               frameon=False)
+
+
+def _check_labels(motions, labels) -> tuple[list, list[str]]:
+    motions = list(motions)
+    labels = [str(x) for x in labels]
+    if len(labels) != len(motions):
+        raise ValueError(f"{len(motions)} motions but {len(labels)} labels")
+    if not motions:
+        raise ValueError("no motion to plot")
+    return motions, labels
+
+
+def plot_joints(motions: Sequence[Motion], labels: Sequence[str], quantity: str) -> Figure:
+    """Sagittal-plane hip, knee and ankle ``quantity`` of every motion: "angle" (deg), "torque" (N*m) or
+    "torque_per_kg" (N*m per kg of the subject's mass, loads excluded). 3 x 2 panels: hip / knee / ankle
+    rows, left / right columns, each row on one y scale; x is % of each motion's own duration."""
+    if quantity not in QUANTITY_UNITS:
+        raise ValueError(f"quantity must be one of {sorted(QUANTITY_UNITS)}, got {quantity!r}")
+    motions, labels = _check_labels(motions, labels)
+    unit = QUANTITY_UNITS[quantity]
+    what = "angle" if quantity == "angle" else "torque"
     with mpl.rc_context(STYLE):
-        fig = _new_figure(11, 7.5)
-        axes = fig.subplots(2, 2, sharex=True)
-        colours = _colours(len(motions))
-        for r, (dof, joint, sign) in enumerate(HIP_KNEE):
-            for c, side in enumerate(("left", "right")):
+        fig = _new_figure(WIDTH_IN, 7.8)
+        axes = fig.subplots(len(SAGITTAL_JOINTS), 2, sharex=True, sharey="row")
+        styles = motion_styles(len(motions))
+        for r, (dof, joint, pos, neg) in enumerate(SAGITTAL_JOINTS):
+            for c, side in enumerate(SIDES):
                 ax = axes[r, c]
                 name = SIDE_PREFIX[side] + dof
-                for m, lab, col in zip(motions, labels, colours):
-                    i = m.dof_names.index(name)
-                    y = np.asarray(m.tau if quantity == "torque" else m.q, dtype=float)[:, i]
+                for m, st in zip(motions, styles):
+                    if name not in m.dof_names:
+                        continue
+                    i = list(m.dof_names).index(name)
+                    y = np.asarray(m.q if quantity == "angle" else m.tau, dtype=float)[:, i]
                     if quantity == "angle":
                         y = np.degrees(y)
-                    ax.plot(_percent(m), y, color=col, label=lab)
-                unit = "N·m" if quantity == "torque" else "deg"
-                ax.set_ylabel(f"{side} {joint} {quantity} ({unit})\n{sign}")
-                ax.set_title(f"{side.capitalize()} {joint} {'flexion/extension' if joint == 'hip' else 'extension/flexion'}")
-        axes[0, 0].legend(loc="best")
+                    elif quantity == "torque_per_kg":
+                        y = y / subject_mass_kg(m)
+                    ax.plot(_percent(m), y, gid=MOTION_GID, **st)
+                ax.set_title(f"{side.capitalize()} {joint}")
+                if c == 0:
+                    ax.set_ylabel(f"{joint} {what} ({unit})\n+ {pos} / − {neg}")
         _finish_percent_axes(axes)
-        what = "joint torques" if quantity == "torque" else "joint angles"
-        fig.suptitle(f"Hip and knee {what} ({name_list(labels)})")
+        _motion_legend(fig, styles, labels)
+        if quantity == "angle":
+            fig.suptitle("Joint angles, sagittal plane")
+        elif quantity == "torque":
+            fig.suptitle("Joint torques, sagittal plane")
+        else:
+            fig.suptitle("Joint torques per kg of body mass (loads excluded), sagittal plane")
     return fig
 
 
 def plot_grf(motions: Sequence[Motion], labels: Sequence[str]) -> Figure:
-    """3 x 2 panels: vertical / fore-aft / lateral rows, left / right foot columns, in body weights."""
+    """3 x 2 panels: vertical / fore-aft / lateral rows, left / right foot columns, in body weights (each
+    motion's subject weight, loads excluded) against % of each motion's own duration."""
+    motions, labels = _check_labels(motions, labels)
     with mpl.rc_context(STYLE):
-        fig = _new_figure(11, 9.5)
-        axes = fig.subplots(3, 2, sharex=True)
-        colours = _colours(len(motions))
+        fig = _new_figure(WIDTH_IN, 7.8)
+        axes = fig.subplots(len(GRF_AXES), 2, sharex=True, sharey="row")
+        styles = motion_styles(len(motions))
         for r, (k, what, ylabel) in enumerate(GRF_AXES):
-            for c, side in enumerate(("left", "right")):
+            for c, side in enumerate(SIDES):
                 ax = axes[r, c]
-                for m, lab, col in zip(motions, labels, colours):
+                for m, st in zip(motions, styles):
                     w = np.asarray(m.grf_left if side == "left" else m.grf_right, dtype=float)
-                    ax.plot(_percent(m), w[:, k] / m.body_weight_n, color=col, label=lab)
-                ax.set_ylabel(ylabel)
+                    ax.plot(_percent(m), w[:, k] / subject_weight_n(m), gid=MOTION_GID, **st)
                 ax.set_title(f"{what.capitalize()} GRF, {side} foot")
-        axes[0, 0].legend(loc="best")
+                if c == 0:
+                    ax.set_ylabel(ylabel)
         _finish_percent_axes(axes)
-        bw = ", ".join(dict.fromkeys(f"{m.body_weight_n:.1f} N" for m in motions))
-        fig.suptitle(f"Ground reaction forces in body weights (BW = {bw})")
+        _motion_legend(fig, styles, labels)
+        bw = ", ".join(dict.fromkeys(f"{subject_weight_n(m):.0f} N" for m in motions))
+        fig.suptitle(f"Ground reaction forces per foot in body weights (BW = {bw})")
     return fig
 
 
@@ -181,8 +240,8 @@ def plot_slices(motion: Motion, label: str, fractions: Sequence[float] = SLICE_F
     stick = StickModel(motion)
     rows = 2 if frontal else 1
     with mpl.rc_context(STYLE):
-        fig = _new_figure(2.9 * len(fractions), 3.7 * rows + 0.9)
-        axes = np.atleast_2d(fig.subplots(rows, len(fractions), squeeze=False))
+        fig = _new_figure(WIDTH_IN, 2.1 * rows + 0.9)
+        axes = np.atleast_2d(fig.subplots(rows, len(fractions), squeeze=False, sharey=True))
         for c, frac in enumerate(fractions):
             q, tt = _interp_q(motion, frac)
             polylines = stick.lines(q)
@@ -195,26 +254,27 @@ def plot_slices(motion: Motion, label: str, fractions: Sequence[float] = SLICE_F
                 for pts, side in sorted(polylines, key=lambda ps: -ps[0][:, depth_axis].mean()
                                         if view == "sagittal" else ps[0][:, depth_axis].mean()):
                     far = (side == "left") if view == "sagittal" else False
-                    ax.plot(pts[:, h_axis], pts[:, 2], "-o", color=SIDE_COLOURS[side], ms=2.5,
-                            lw=1.6 if far else 2.6, alpha=0.45 if far else 1.0, solid_capstyle="round")
+                    ax.plot(pts[:, h_axis], pts[:, 2], "-o", color=SIDE_COLOURS[side], ms=1.5,
+                            lw=1.0 if far else 1.6, alpha=0.45 if far else 1.0, solid_capstyle="round")
                 loads = stick.load_points()
                 if len(loads):
-                    ax.plot(loads[:, h_axis], loads[:, 2], "s", color="tab:green", ms=9, alpha=0.8, zorder=5)
-                ax.axhline(0.0, color="0.35", lw=1.2)
-                ax.set_xlim(pel[h_axis] - 0.9, pel[h_axis] + 0.9)
-                ax.set_ylim(-0.05, 2.05)
+                    ax.plot(loads[:, h_axis], loads[:, 2], "s", color="tab:green", ms=5, alpha=0.8, zorder=5)
+                ax.axhline(0.0, color="0.35", lw=1.0)
+                ax.set_xlim(pel[h_axis] - 0.7, pel[h_axis] + 0.7)
+                ax.set_ylim(-0.05, 2.0)
                 ax.set_aspect("equal")
+                ax.xaxis.set_major_locator(MaxNLocator(3))
                 ax.set_xlabel(xlabel)
                 if c == 0:
                     ax.set_ylabel(f"{view}\nz up (m)")
                 if r == 0:
-                    ax.set_title(f"{100 * frac:.0f} % T (t = {tt:.2f} s)")
-        handles = [mpl.lines.Line2D([], [], color=SIDE_COLOURS[s], lw=2.5, label=f"{s} side") for s in ("left", "right")]
-        handles.append(mpl.lines.Line2D([], [], color=SIDE_COLOURS["mid"], lw=2.5, label="trunk, head"))
+                    ax.set_title(f"{100 * frac:.0f} % T\nt = {tt:.2f} s")
+        handles = [mpl.lines.Line2D([], [], color=SIDE_COLOURS[s], lw=2, label=f"{s} side") for s in SIDES]
+        handles.append(mpl.lines.Line2D([], [], color=SIDE_COLOURS["mid"], lw=2, label="trunk, head"))
         if stick.loads:
-            handles.append(mpl.lines.Line2D([], [], color="tab:green", marker="s", ls="", ms=8, label="load CoM"))
-        fig.legend(handles=handles, loc="outside lower center", ncol=len(handles))
-        fig.suptitle(f"Motion slices at {', '.join(f'{100 * f:.0f}' for f in fractions)} % T: {label}")
+            handles.append(mpl.lines.Line2D([], [], color="tab:green", marker="s", ls="", ms=5, label="load CoM"))
+        fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), frameon=False)
+        fig.suptitle(f"{label}: stick figures at {', '.join(f'{100 * f:.0f}' for f in fractions)} % T")
     return fig
 
 
@@ -227,37 +287,56 @@ def slug(label: str) -> str:
     return re.sub(r"[^A-Za-z0-9]+", "_", label).strip("_").lower() or "motion"
 
 
-FIGURE_NAMES = ("hip_knee_torques.png", "hip_knee_angles.png", "grf.png")
+FIGURE_NAMES = ("joint_torques.png", "joint_angles.png", "grf.png")
+PER_KG_NAME = "joint_torques_per_kg.png"
+FLAG = "AUDIT FAILED"  # added to the legend label of a motion whose physics audit failed
+
+
+def figure_set(motions: Motion | Sequence[Motion], labels: Sequence[str] | None = None, *,
+               torque_per_kg: bool = False, slices: bool = True,
+               flagged: Sequence[bool] | None = None) -> list[tuple[str, Callable[[], Figure]]]:
+    """The figures :func:`save_figures` writes, as (file name, function drawing it) pairs, in its order."""
+    motions = [motions] if hasattr(motions, "time_s") else list(motions)  # a Motion or a RecordedMotion
+    if not motions:
+        raise ValueError("save_figures needs at least one motion")
+    labels = [str(x) for x in labels] if labels is not None else [m.task_id for m in motions]
+    if len(labels) != len(motions):
+        raise ValueError(f"{len(motions)} motions but {len(labels)} labels")
+    flagged = [False] * len(motions) if flagged is None else [bool(f) for f in flagged]
+    if len(flagged) != len(motions):
+        raise ValueError(f"{len(motions)} motions but {len(flagged)} flags")
+    shown = [f"{lab} ({FLAG})" if bad else lab for lab, bad in zip(labels, flagged)]
+    figs: list[tuple[str, Callable[[], Figure]]] = [
+        (FIGURE_NAMES[0], lambda: plot_joints(motions, shown, "torque")),
+        (FIGURE_NAMES[1], lambda: plot_joints(motions, shown, "angle")),
+        (FIGURE_NAMES[2], lambda: plot_grf(motions, shown))]
+    if torque_per_kg:
+        figs.append((PER_KG_NAME, lambda: plot_joints(motions, shown, "torque_per_kg")))
+    if slices:
+        used: set[str] = set()
+        for m, lab, title in zip(motions, labels, shown):
+            name = slug(lab)
+            k, base = 2, name
+            while name in used:
+                name, k = f"{base}_{k}", k + 1
+            used.add(name)
+            figs.append((f"slices_{name}.png", lambda m=m, title=title: plot_slices(m, title)))
+    return figs
 
 
 def save_figures(motions: Motion | Sequence[Motion], labels: Sequence[str] | None = None,
-                 out_dir: str | Path = ".", dpi: int = DPI) -> list[Path]:
-    """Write the thesis-style figures; returns the paths, in the order of ``FIGURE_NAMES`` then one
-    ``slices_<label>.png`` per motion."""
-    if isinstance(motions, Motion):
-        motions = [motions]
-    motions = list(motions)
-    if not motions:
-        raise ValueError("save_figures needs at least one motion")
-    labels = list(labels) if labels is not None else [m.task_id for m in motions]
-    if len(labels) != len(motions):
-        raise ValueError(f"{len(motions)} motions but {len(labels)} labels")
+                 out_dir: str | Path = ".", dpi: int = DPI, *, torque_per_kg: bool = False,
+                 slices: bool = True, flagged: Sequence[bool] | None = None) -> list[Path]:
+    """Write the figures of the motions, overlaid, to ``out_dir`` as PNG; ``labels`` (default: the task ids)
+    name the motions in the legends, with " (AUDIT FAILED)" added for each motion ``flagged`` true. Returns
+    the paths: ``FIGURE_NAMES`` in order, then ``PER_KG_NAME`` when ``torque_per_kg``, then one
+    ``slices_<label>.png`` per motion when ``slices``. ``dpi`` below ``DPI`` is raised to it."""
+    figs = figure_set(motions, labels, torque_per_kg=torque_per_kg, slices=slices, flagged=flagged)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    figs = [(FIGURE_NAMES[0], plot_hip_knee(motions, labels, "torque")),
-            (FIGURE_NAMES[1], plot_hip_knee(motions, labels, "angle")),
-            (FIGURE_NAMES[2], plot_grf(motions, labels))]
-    used: set[str] = set()
-    for m, lab in zip(motions, labels):
-        s = slug(lab)
-        k, base = 2, s
-        while s in used:
-            s, k = f"{base}_{k}", k + 1
-        used.add(s)
-        figs.append((f"slices_{s}.png", plot_slices(m, lab)))
     paths = []
-    for name, fig in figs:
+    for name, make in figs:  # one figure alive at a time: a 300 dpi canvas is tens of MB
         p = out / name
-        fig.savefig(p, dpi=max(dpi, DPI))
+        make().savefig(p, dpi=max(int(dpi), DPI))
         paths.append(p)
     return paths

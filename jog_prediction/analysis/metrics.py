@@ -1,15 +1,21 @@
-"""Scalar figures of one motion, for the results JSON and for comparing runs with the thesis's chapter 4.
+"""Scalar figures of motions, for the results JSON and for comparing runs with the thesis's chapter 4.
 
-GRFs are in multiples of ``motion.body_weight_n`` (the subject's weight, loads excluded, as the thesis
-normalises); world axes REP-103: vertical = z, fore-aft = x (+ forward), lateral = y (+ left). Angles follow
-the model's sign convention (first motion named is positive: hip flexion +, knee extension +, ankle
-dorsiflexion +).
+:func:`motion_metrics` gives one motion's figures as a JSON-safe dict; :func:`comparison_table` lines up the
+metrics of several motions (one column per motion) and :func:`format_table` prints that table as aligned
+text.
+
+GRFs are in multiples of the subject's weight (``motion.body_weight_n``, loads excluded, as the thesis
+normalises; for a bag that does not record it, the URDF's mass less its load bodies); world axes REP-103:
+vertical = z, fore-aft = x (+ forward), lateral = y (+ left). Angles follow the model's sign convention (first
+motion named is positive: hip flexion +, knee extension +, ankle dorsiflexion +).
 """
 from __future__ import annotations
 
 import math
+import xml.etree.ElementTree as ET
 from dataclasses import asdict
-from typing import Any
+from functools import lru_cache
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
@@ -22,6 +28,8 @@ FLEXION_DOFS = {
     "ankle": "Ankle_DorsiPlantarFlexion",
 }
 SIDES = {"left": "Left", "right": "Right"}
+LOAD_LINKS = {"backpack": "backpack", "left_hand": "left_hand_load"}  # load name -> URDF link (model/builder.py)
+SOLVE_KEYS = ("success", "message", "objective_terms", "constraint_violation", "iterations", "solve_time_s")
 
 
 def _f(x: Any) -> float | None:
@@ -48,12 +56,49 @@ def _jsonable(x: Any) -> Any:
     return str(x)
 
 
+# ---- subject and loads ------------------------------------------------------------------------------------
+@lru_cache(maxsize=16)
+def _urdf_link_masses(urdf: str) -> dict[str, float]:
+    root = ET.fromstring(urdf)
+    out = {}
+    for link in root.iter("link"):
+        mass = link.find("inertial/mass")
+        out[link.get("name", "")] = float(mass.get("value")) if mass is not None else 0.0
+    return out
+
+
+def loads_kg(motion: Any) -> dict[str, float]:
+    """The carried loads' masses (kg) in the motion's model: ``{"backpack": .., "left_hand": ..}``."""
+    masses = _urdf_link_masses(motion.urdf)
+    return {name: masses.get(link, 0.0) for name, link in LOAD_LINKS.items()}
+
+
+def subject_weight_n(motion: Any) -> float:
+    """The subject's weight (N, loads excluded): the motion's ``body_weight_n``, or for a bag that does not
+    record it, g times the URDF's mass less its load bodies."""
+    bw = getattr(motion, "body_weight_n", None)
+    if bw is not None:
+        return float(bw)
+    masses = _urdf_link_masses(motion.urdf)
+    return (sum(masses.values()) - sum(loads_kg(motion).values())) * _gravity()
+
+
+def subject_mass_kg(motion: Any) -> float:
+    """The subject's mass (kg, loads excluded): weight / g with the g the model was built with."""
+    return subject_weight_n(motion) / _gravity()
+
+
+# ---- one motion ---------------------------------------------------------------------------------------------
 def motion_metrics(motion: Motion) -> dict[str, Any]:
-    """GRF peaks (BW), stance fractions, hip/knee/ankle flexion ranges (deg) and peak torques, solve figures."""
-    bw = float(motion.body_weight_n)
+    """GRF peaks (BW), stance fractions, hip/knee/ankle flexion ranges (deg) and peak torques, solve figures.
+
+    ``solve`` always has the keys of ``SOLVE_KEYS`` (null where the motion's summary or the bag's result
+    does not say); a Motion fresh from a solve adds its stages and problem size."""
+    bw = subject_weight_n(motion)
     mass_kg = bw / _gravity()
     out: dict[str, Any] = {"task_id": motion.task_id, "duration_s": motion.duration_s,
-                           "n_samples": int(len(motion.time_s)), "body_weight_n": bw}
+                           "n_samples": int(len(motion.time_s)), "body_weight_n": bw,
+                           "subject_mass_kg": mass_kg, "loads_kg": loads_kg(motion)}
 
     grf: dict[str, Any] = {}
     for side, w in (("left", motion.grf_left), ("right", motion.grf_right)):
@@ -95,18 +140,136 @@ def motion_metrics(motion: Motion) -> dict[str, Any]:
             "objective_terms": dict(s.objective_terms),
             "constraint_violation": s.constraint_violation,
             "iterations": s.iterations,
+            "solve_time_s": s.wall_time_s,
             "wall_time_s": s.wall_time_s,
             "stages": [asdict(st) for st in s.stages],
             "n_variables": s.n_variables,
             "n_constraints": s.n_constraints,
         }
     else:  # a motion read back from a bag carries the JSON result summary instead
-        r = dict(getattr(motion, "result", {}) or {})
-        out["solve"] = {k: r.get(k) for k in ("success", "message", "objective_terms", "constraint_violation",
-                                               "iterations", "solve_time_s")}
+        r = getattr(motion, "result", None)
+        r = dict(r) if isinstance(r, Mapping) else {}
+        solve = {k: r.get(k) for k in SOLVE_KEYS}
+        if solve["solve_time_s"] is None:
+            solve["solve_time_s"] = r.get("wall_time_s")
+        if not isinstance(solve["objective_terms"], Mapping):
+            solve["objective_terms"] = None
+        out["solve"] = solve
     return _jsonable(out)
 
 
+# ---- several motions side by side ------------------------------------------------------------------------
+# (group, dotted key into motion_metrics, row label, unit, text format, scale applied to the metric)
+_JOINT_ROWS = [(side, joint) for joint in FLEXION_DOFS for side in SIDES]
+TABLE_ROWS: tuple[tuple[str, str, str, str, str, float], ...] = (
+    ("motion", "duration_s", "duration", "s", ".3f", 1.0),
+    ("motion", "n_samples", "samples", "", "d", 1.0),
+    ("motion", "body_weight_n", "body weight (BW)", "N", ".1f", 1.0),
+    ("motion", "loads_kg.backpack", "backpack load", "kg", ".2f", 1.0),
+    ("motion", "loads_kg.left_hand", "left-hand load", "kg", ".2f", 1.0),
+    *[("ground reaction force", f"grf.{s}.{k}", f"{what}, {s} foot", unit, fmt, scale)
+      for s in SIDES
+      for k, what, unit, fmt, scale in (
+          ("vertical_peak_bw", "peak vertical GRF", "BW", ".3f", 1.0),
+          ("fore_aft_min_bw", "peak braking GRF (min fore-aft)", "BW", ".3f", 1.0),
+          ("fore_aft_max_bw", "peak propulsive GRF (max fore-aft)", "BW", ".3f", 1.0),
+          ("lateral_peak_abs_bw", "peak |lateral GRF|", "BW", ".3f", 1.0),
+          ("stance_fraction", "stance (Fz > 5 % BW)", "% of T", ".1f", 100.0))],
+    *[("range of motion", f"range_of_motion.{s}_{j}.range_deg", f"{s} {j} range", "deg", ".1f", 1.0)
+      for s, j in _JOINT_ROWS],
+    *[("peak joint torque", f"peak_torque.{s}_{j}.peak_abs_nm", f"{s} {j} peak |torque|", "N*m", ".1f", 1.0)
+      for s, j in _JOINT_ROWS],
+    *[("peak joint torque per kg of body mass", f"peak_torque.{s}_{j}.peak_abs_nm_per_kg",
+       f"{s} {j} peak |torque|", "N*m/kg", ".3f", 1.0) for s, j in _JOINT_ROWS],
+    ("solve", "solve.success", "solver success", "", "b", 1.0),
+    ("solve", "solve.iterations", "iterations", "", "d", 1.0),
+    ("solve", "solve.solve_time_s", "solve time", "s", ".1f", 1.0),
+    ("solve", "solve.constraint_violation", "constraint violation", "", ".2e", 1.0),
+)
+
+
+def _get(d: Any, dotted: str) -> Any:
+    for part in dotted.split("."):
+        if not isinstance(d, Mapping) or part not in d:
+            return None
+        d = d[part]
+    return d
+
+
+def _scaled(v: Any, scale: float) -> Any:
+    if isinstance(v, bool) or v is None or scale == 1.0 or not isinstance(v, (int, float)):
+        return v
+    return v * scale
+
+
+def comparison_table(metrics: Sequence[Mapping[str, Any]], labels: Sequence[str],
+                     audits: Sequence[bool | None] | None = None) -> dict[str, Any]:
+    """The motions' metrics side by side: ``{"columns": labels, "rows": [{"key", "group", "label", "unit",
+    "values": [one per column]}]}``, JSON-safe (null where a motion lacks the figure). ``key`` is the dotted
+    path into :func:`motion_metrics` (``audit.passed`` for the audit row, from ``audits``); the values are the
+    metrics' own, in the row's unit (stance, a fraction in the metrics, is in % of T here). One row per
+    objective term that any motion has; ``format`` is how :func:`format_table` prints the values."""
+    labels = [str(x) for x in labels]
+    if len(labels) != len(metrics):
+        raise ValueError(f"{len(metrics)} metrics but {len(labels)} labels")
+    rows: list[dict[str, Any]] = []
+    if audits is not None:
+        if len(audits) != len(metrics):
+            raise ValueError(f"{len(metrics)} metrics but {len(audits)} audits")
+        rows.append({"key": "audit.passed", "group": "physics audit", "label": "audit passed", "unit": "",
+                     "format": "audit", "values": [None if a is None else bool(a) for a in audits]})
+    for group, key, label, unit, fmt, scale in TABLE_ROWS:
+        rows.append({"key": key, "group": group, "label": label, "unit": unit, "format": fmt,
+                     "values": [_scaled(_get(m, key), scale) for m in metrics]})
+        if key == "solve.constraint_violation":  # the objective terms after the solver's figures
+            terms = dict.fromkeys(t for m in metrics for t in (_get(m, "solve.objective_terms") or {}))
+            for t in terms:
+                rows.append({"key": f"solve.objective_terms.{t}", "group": "solve", "label": f"objective: {t}",
+                             "unit": "", "format": ".5g",
+                             "values": [(_get(m, "solve.objective_terms") or {}).get(t) for m in metrics]})
+    return _jsonable({"columns": labels, "rows": rows})
+
+
+def _cell(v: Any, fmt: str) -> str:
+    if v is None:
+        return "n/a"
+    if fmt == "audit":
+        return "passed" if v else "FAILED"
+    if fmt == "b" or isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, str):
+        return v
+    if fmt == "d":
+        return f"{int(round(v))}"
+    return format(float(v), fmt)
+
+
+def format_table(table: Mapping[str, Any]) -> str:
+    """The comparison table as aligned text: metric and unit columns, then one right-aligned column per
+    motion; a heading line before each group of rows; "n/a" where a motion lacks the figure."""
+    cols = list(table["columns"])
+    head = ["metric", "unit", *cols]
+    body: list[list[str] | str] = []
+    group = None
+    for row in table["rows"]:
+        if row["group"] != group:
+            group = row["group"]
+            body.append(group)
+        body.append([row["label"], row["unit"], *(_cell(v, row["format"]) for v in row["values"])])
+    cells = [head] + [r for r in body if isinstance(r, list)]
+    widths = [max(len(r[i]) for r in cells) for i in range(len(head))]
+
+    def line(r: list[str]) -> str:
+        left = f"{r[0]:<{widths[0]}}  {r[1]:<{widths[1]}}"
+        return "  ".join([left] + [f"{c:>{w}}" for c, w in zip(r[2:], widths[2:])]).rstrip()
+
+    out = [line(head), "  ".join("-" * w for w in widths)]
+    for r in body:
+        out.append(f"[{r}]" if isinstance(r, str) else line(r))
+    return "\n".join(out)
+
+
+@lru_cache(maxsize=1)
 def _gravity() -> float:
     # the subject's mass is BW / g with the g the model was built with, so N*m/kg matches the thesis's mass
     from .audit import _gravity_mps2
