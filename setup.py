@@ -19,6 +19,7 @@ CONSOLE_SCRIPTS = [
     'jog-analyze = jog_prediction.cli.analyze:main',
     'planner_node = jog_prediction.nodes.planner_node:main',
     'jog-task = jog_prediction.cli.task_client:main',
+    'jog-play = jog_prediction.cli.play:main',
 ]
 
 # Directories shipped verbatim under share/jog_prediction/, walked at build time so that a new file in
