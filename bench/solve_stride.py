@@ -17,7 +17,7 @@ import numpy as np
 
 from jog_msgs_py.task import load_task, thesis_task_path
 from jog_prediction.formulation.settings import FormulationSettings
-from jog_prediction.formulation.stride import build_stride_problem
+from jog_prediction.formulation.stride import build_stride_problem, plan_reference
 from jog_prediction.gait.feet import FootLayout
 from jog_prediction.gait.plan import make_gait_plan
 from jog_prediction.model import Loads, Subject, build_human_model
@@ -51,7 +51,7 @@ def main() -> None:
     overrides = {"nodes": args.nodes} if args.nodes else {}
     settings = FormulationSettings.load(overrides=overrides)
     T, v = plan.stride_time_s, plan.speed_mps
-    problem = build_stride_problem(human, plan, lambda t: ref.at_time(t, T, v), ref.tracked, settings)
+    problem = build_stride_problem(human, plan, plan_reference(ref, plan, settings), ref.tracked, settings)
     build_s = time.perf_counter() - t0
     nlp = StrideNLP(problem)
     print(f"stride: L = {plan.step_length_m:.4f} m, T = {T:.4f} s, {len(problem.node_times)} nodes, "

@@ -10,13 +10,14 @@ formulation:
   # the other there, and a run with the uniform grid left the ZMP 0.3 m off the new foot 1 ms after it.
   transfer_refinement_s: [0.002, 0.005, 0.01, 0.02]
   tracking_quadrature_per_span: 4
-  # Weights of the tracking error per DOF (thesis eq. 2.3 weighs all equally; 1 where not listed). The trial's
-  # pelvis translation (GT1 = x0 + v t, its height profile) belongs to its own 1.89 m stride with flight, not to
-  # the planned 1.39 m one: the footholds and the dynamics decide it (weight 0). The trial's leg angles span
-  # its longer step, so with equal weights the first solves pitched the pelvis +-17 deg every step to reach the
-  # shorter footholds, which needed hip moments of ~500 N*m; a heavier pelvis orientation makes the legs, not
-  # the pelvis, give way (assumption: 10).
-  tracking_dof_weights: {GT1: 0.0, GT2: 0.0, GT3: 0.0, GR1: 10.0, GR2: 10.0, GR3: 10.0}  # Gauss points per knot span: exact for the squared error of two cubics
+  # Weights of the tracking error per DOF (thesis eq. 2.3 weighs all equally; 1 where not listed; errors in rad, m).
+  # GT1 (x0 + v t: steady progression) and GT2 (the trial's lateral sway, mean removed): 1000 m^-2 (1 cm weighs
+  # as 1.8 deg). Untracked, the first solves swung the pelvis +-13-27 cm sideways and sped it up and slowed it
+  # down by +-40 % within each stance, which then needed hip moments of 400-600 N*m. GT3: the trial's height
+  # belongs to its own 1.89 m stride with flight; the footholds and the dynamics decide it (0). Pelvis
+  # orientation: 10 (assumption), so that the legs, not the pelvis, give way to the shorter step.
+  reference_keep_surge: false
+  tracking_dof_weights: {GT1: 1000.0, GT2: 1000.0, GT3: 0.0, GR1: 10.0, GR2: 10.0, GR3: 10.0}
   # Ground contact (thesis eq. 2.11): equalities at every node over-determine a 9-point spline (solver notes),
   # so loaded contact points are held within narrow bands instead.
   flight_wrench_band_bw: 0.005  # |needed wrench| in flight nodes, fraction of body weight (jogging has none)
@@ -60,6 +61,16 @@ ipopt:
   max_wall_time_s: 300.0
   mumps_pivot_order: 0         # AMD: the automatic default was ~30x slower here (design/solver-notes.md)
   print_level: 0
+
+# The stages after the first start from the previous stage's solution and multipliers. Without these, IPOPT pushed
+# the control points that sit on joint limits inwards (bound_push) and each stage began ~4 rad/s off the velocity
+# continuity; a small initial barrier parameter keeps it near the previous solution (assumption: 1e-3).
+ipopt_warm_start:
+  warm_start_init_point: "yes"
+  warm_start_bound_push: 1.0e-6
+  warm_start_slack_bound_push: 1.0e-6
+  warm_start_mult_bound_push: 1.0e-6
+  mu_init: 1.0e-3
 
 sampling:
   rate_hz: 200                 # published samples (interfaces: >= 100 Hz)

@@ -17,7 +17,7 @@ from jog_msgs_py.task import JogTask
 
 from .analysis.audit import AuditReport, audit_motion
 from .formulation.settings import FormulationSettings
-from .formulation.stride import build_stride_problem
+from .formulation.stride import build_stride_problem, plan_reference
 from .gait.feet import FootLayout
 from .gait.plan import GaitPlan, make_gait_plan
 from .model.builder import HumanModel, Loads, Subject, build_human_model
@@ -68,7 +68,7 @@ def predict(task: JogTask, progress: ProgressFn | None = None, sample_rate_hz: f
     ipopt["constr_viol_tol"] = min(float(ipopt.get("constr_viol_tol", task.solver.tolerance)), task.solver.tolerance)
     settings = dataclasses.replace(settings, ipopt=tuple(sorted(ipopt.items())), max_wall_time_s=task.solver.max_time_s)
     T, v = plan.stride_time_s, plan.speed_mps
-    problem = build_stride_problem(human, plan, lambda t: reference.at_time(t, T, v), reference.tracked, settings)
+    problem = build_stride_problem(human, plan, plan_reference(reference, plan, settings), reference.tracked, settings)
     solution = solve_stride(problem, progress, max_wall_time_s=task.solver.max_time_s)
     summary = dataclasses.replace(solution.summary, task_id=task.id,
                                   extra={**solution.summary.extra, "step_length_m": plan.step_length_m,

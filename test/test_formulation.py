@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from jog_prediction.formulation.settings import FormulationSettings
-from jog_prediction.formulation.stride import build_stride_problem, node_parameters, split_ground_wrench
+from jog_prediction.formulation.stride import build_stride_problem, plan_reference, node_parameters, split_ground_wrench
 from jog_prediction.gait.feet import FootLayout
 from jog_prediction.gait.plan import make_gait_plan
 from jog_prediction.model import build_human_model
@@ -26,7 +26,7 @@ def small_problem():
     ref = load_reference_stride(human)
     T, v = plan.stride_time_s, plan.speed_mps
     settings = FormulationSettings.load(overrides={"nodes": 4})
-    return build_stride_problem(human, plan, lambda t: ref.at_time(t, T, v), ref.tracked, settings)
+    return build_stride_problem(human, plan, plan_reference(ref, plan, settings), ref.tracked, settings)
 
 
 def _cop(w):
@@ -135,7 +135,10 @@ def test_tracking_weights_come_from_the_settings(small_problem):
     from jog_prediction.model.joints import DOF_INDEX
 
     w = small_problem.tracking_dof_weights
-    assert w[DOF_INDEX["GT1"]] == 0.0 and w[DOF_INDEX["GR2"]] == 10.0  # config/solver.yaml
+    listed = dict(small_problem.settings.tracking_dof_weights)
+    assert listed, "config/solver.yaml lists per-DOF weights"
+    for name, value in listed.items():
+        assert w[DOF_INDEX[name]] == value * small_problem.tracked[DOF_INDEX[name]]
     assert w[DOF_INDEX["LeftKnee_ExtensionFlexion"]] == 1.0
     assert np.all(w[~small_problem.tracked] == 0.0)
 
@@ -173,3 +176,24 @@ def test_a_loaded_foot_must_lie_flat_across_its_width(small_problem):
     assert lb[0, 0] == pytest.approx(-band) and ub[0, 0] == pytest.approx(band)
     swing = [k for k, t in enumerate(kin.times) if not any(n.startswith("l_") for n in prob.plan.contact_positions(t))]
     assert swing and np.all(np.isinf(ub[0, swing]))
+
+
+def test_torque_limit_scale_widens_only_the_torque_rows(small_problem):
+    prob = small_problem
+    (lb1, ub1), (klb1, kub1) = prob.stage_bounds("all")
+    (lb2, ub2), (klb2, kub2) = prob.stage_bounds("all", torque_limit_scale=2.0)
+    rows = prob.groups[0].rows
+    ts = rows.slice("torque_static")
+    assert np.array_equal(lb2[ts], 2.0 * lb1[ts]) and np.array_equal(ub2[ts], 2.0 * ub1[ts])
+    for name in ("strength_upper", "strength_lower"):
+        sl = rows.slice(name)
+        assert np.all(ub1[sl] == 0.0) and np.all(ub2[sl] == 1.0)  # tau may exceed the curve by one peak
+    others = np.ones(rows.size, dtype=bool)
+    for name in ("torque_static", "strength_upper", "strength_lower"):
+        others[rows.slice(name)] = False
+    assert np.array_equal(lb1[others], lb2[others]) and np.array_equal(ub1[others], ub2[others])
+    assert np.array_equal(klb1, klb2) and np.array_equal(kub1, kub2)
+    (lb3, ub3), _ = prob.stage_bounds("all")  # the stored bounds were not changed in place
+    assert np.array_equal(lb3, lb1) and np.array_equal(ub3, ub1)
+    with pytest.raises(ValueError, match="torque_limit_scale"):
+        prob.stage_bounds("all", torque_limit_scale=0.5)

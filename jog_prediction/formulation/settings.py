@@ -16,6 +16,8 @@ class StageSettings:
     tracking: float
     effort: float
     constraints: str = "all"  # "kinematic": contact, continuity and joint limits only; "all": every block
+    # Continuation on the strength: the torque rows allow this multiple of the limits (1 = the real ones).
+    torque_limit_scale: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -34,9 +36,11 @@ class FormulationSettings:
     flight_wrench_band_bw: float = 0.005
     kinematic_rate_hz: float = 100.0
     transfer_refinement_s: tuple[float, ...] = (0.002, 0.005, 0.01, 0.02)
+    reference_keep_surge: bool = True
     tracking_dof_weights: tuple[tuple[str, float], ...] = ()  # (DOF name, weight); the others weigh 1
     stages: tuple[StageSettings, ...] = (StageSettings("tracking", 1.0, 0.0), StageSettings("tracking+effort", 0.5, 0.5))
     ipopt: tuple[tuple[str, Any], ...] = ()
+    ipopt_warm_start: tuple[tuple[str, Any], ...] = ()  # extra IPOPT options of the stages after the first
     max_wall_time_s: float = 300.0
     sample_rate_hz: float = 200.0
 
@@ -48,8 +52,11 @@ class FormulationSettings:
         ipopt = dict(cfg.get("ipopt", {}))
         wall = float(ipopt.pop("max_wall_time_s", cls.max_wall_time_s))
         stages = tuple(StageSettings(str(s["name"]), float(s["tracking"]), float(s["effort"]),
-                                     str(s.get("constraints", "all")))
+                                     str(s.get("constraints", "all")), float(s.get("torque_limit_scale", 1.0)))
                        for s in cfg.get("stages", []))
+        for st in stages:
+            if not st.torque_limit_scale >= 1.0:
+                raise ValueError(f"config/solver.yaml: stage {st.name}: torque_limit_scale must be >= 1")
         known = {f.name for f in dataclasses.fields(cls)}
         unknown = set(form) - known
         if unknown:
@@ -68,6 +75,7 @@ class FormulationSettings:
         if "transfer_refinement_s" in kwargs:
             kwargs["transfer_refinement_s"] = tuple(float(v) for v in kwargs["transfer_refinement_s"])
         kwargs.update(ipopt=tuple(sorted(ipopt.items())), max_wall_time_s=wall,
+                      ipopt_warm_start=tuple(sorted(dict(cfg.get("ipopt_warm_start", {}) or {}).items())),
                       sample_rate_hz=float(cfg.get("sampling", {}).get("rate_hz", cls.sample_rate_hz)))
         if stages:
             kwargs["stages"] = stages

@@ -126,7 +126,7 @@ class NodeGroup:
     def bounds(self, blocks: Sequence[str] | None) -> tuple[np.ndarray, np.ndarray]:
         """Bounds with only ``blocks`` enforced (None: all)."""
         if blocks is None:
-            return self.lbg, self.ubg
+            return self.lbg.copy(), self.ubg.copy()
         lb, ub = np.full_like(self.lbg, -np.inf), np.full_like(self.ubg, np.inf)
         for name, _ in self.rows.blocks:
             if name in blocks:
@@ -169,9 +169,10 @@ class StrideProblem:
     def block_names(self) -> tuple[str, ...]:
         return tuple(b for g in self.groups for b, _ in g.rows.blocks)
 
-    def stage_bounds(self, constraints: str) -> list[tuple[np.ndarray, np.ndarray]]:
+    def stage_bounds(self, constraints: str, torque_limit_scale: float = 1.0) -> list[tuple[np.ndarray, np.ndarray]]:
         """Per group, the bounds for a stage: "all" blocks, "kinematic" ones, or a comma-separated list of
-        block names (the others unbounded)."""
+        block names (the others unbounded). ``torque_limit_scale`` s > 1 widens the torque rows: the static
+        limits to s times their half range about their centre, the strength curves by (s - 1) x their peak."""
         if constraints == "all":
             chosen = None
         elif constraints == "kinematic":
@@ -181,7 +182,20 @@ class StrideProblem:
             unknown = set(chosen) - set(self.block_names())
             if unknown:
                 raise ValueError(f"stage constraints: unknown blocks {sorted(unknown)}; known: {self.block_names()}")
-        return [g.bounds(chosen) for g in self.groups]
+        out = [g.bounds(chosen) for g in self.groups]
+        if torque_limit_scale != 1.0:
+            if not torque_limit_scale > 1.0:
+                raise ValueError(f"torque_limit_scale must be >= 1, got {torque_limit_scale}")
+            for (lb, ub), g in zip(out, self.groups):
+                names = dict(g.rows.blocks)
+                if "torque_static" in names:
+                    sl = g.rows.slice("torque_static")
+                    lb[sl], ub[sl] = lb[sl] * torque_limit_scale, ub[sl] * torque_limit_scale
+                for name in ("strength_upper", "strength_lower"):
+                    if name in names:
+                        sl = g.rows.slice(name)
+                        ub[sl] = np.where(np.isfinite(ub[sl]), ub[sl] + (torque_limit_scale - 1.0), ub[sl])
+        return out
 
     @property
     def n_variables(self) -> int:
@@ -381,6 +395,24 @@ def _trapezoid_weights(t: np.ndarray) -> np.ndarray:
 
 
 ReferenceFn = Callable[[np.ndarray], np.ndarray]
+
+
+def plan_reference(reference, plan: GaitPlan, settings: FormulationSettings) -> ReferenceFn:
+    """The tracking reference of a plan: the trial's angles at phase t / T, and its pelvis progression
+    GT1 = x0 + v t (+ the trial's surge, scaled, if ``settings.reference_keep_surge``).
+
+    x0 puts the pelvis over the centre of the first left foothold's contact points at the middle of that
+    stance, where a runner's pelvis passes over the foot; with GT1 tracked, 0 (the pelvis over the foot at
+    the strike) would pull the body 0.35 m ahead of where the footholds let it be. Straight paths along +x
+    only: the reference has no heading (the formulation supports no other path yet).
+    """
+    first = plan.foothold(0)
+    centre_x = float(np.mean([p.x_m for p in first.points]))
+    t_mid = 0.5 * (first.strike_time_s + first.lift_off_time_s)
+    T, v = plan.stride_time_s, plan.speed_mps
+    x0 = centre_x - v * t_mid
+    keep = settings.reference_keep_surge
+    return lambda t: reference.at_time(t, T, v, gt1_offset_m=x0, keep_surge=keep)
 
 
 def build_stride_problem(human: HumanModel, plan: GaitPlan, reference: ReferenceFn, tracked: Sequence[bool],

@@ -110,6 +110,15 @@ def solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
                  "grad_f": grad_f, "jac_g": jac_g, "hess_lag": hess_lag,
                  "calc_lam_p": False, "calc_lam_x": False})
     solver = ca.nlpsol("stride", "ipopt", {"x": X, "p": w, "f": f, "g": g}, opts)
+    # Later stages start from the previous stage's primal-dual solution. IPOPT's default start pushes every
+    # variable away from its bounds (control points sit on joint limits), which broke the velocity
+    # continuity rows by ~4 rad/s at each stage's first iterate; the warm-start options keep the point.
+    warm = dict(problem.settings.ipopt_warm_start)
+    warm_solver = solver
+    if warm:
+        warm_opts = dict(opts)
+        warm_opts.update({f"ipopt.{k}": v for k, v in warm.items()})
+        warm_solver = ca.nlpsol("stride_warm", "ipopt", {"x": X, "p": w, "f": f, "g": g}, warm_opts)
     setup_s = time.perf_counter() - t_setup
 
     x = problem.x0.copy()
@@ -126,13 +135,15 @@ def solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
         state["stage"] = st.name
         cb.iteration = 0
         t0 = time.perf_counter()
-        lbg_s, ubg_s = nlp.bounds(st.constraints)
+        lbg_s, ubg_s = nlp.bounds(st.constraints, st.torque_limit_scale)
         cb.lbg, cb.ubg = lbg_s, ubg_s
         args = dict(x0=x, p=[st.tracking, st.effort], lbx=problem.lbx, ubx=problem.ubx, lbg=lbg_s, ubg=ubg_s)
+        run = solver
         if k > 0:
             args.update(lam_x0=lam_x, lam_g0=lam_g)
-        sol = solver(**args)
-        stats = solver.stats()
+            run = warm_solver
+        sol = run(**args)
+        stats = run.stats()
         x = np.array(sol["x"]).ravel()
         lam_x, lam_g = np.array(sol["lam_x"]).ravel(), np.array(sol["lam_g"]).ravel()
         stage_x.append(x.copy())

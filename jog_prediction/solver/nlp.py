@@ -355,7 +355,7 @@ class StrideNLP:
         g = ca.vertcat(*gs, ca.mtimes(ca.DM(self.Gc), X))
         return X, w, w[0] * f1 + w[1] * f2, g
 
-    def bounds(self, constraints: str = "all"):
-        per_group = self.problem.stage_bounds(constraints)
+    def bounds(self, constraints: str = "all", torque_limit_scale: float = 1.0):
+        per_group = self.problem.stage_bounds(constraints, torque_limit_scale)
         return (np.concatenate([lb.reshape(-1, order="F") for lb, _ in per_group] + [self.lbc]),
                 np.concatenate([ub.reshape(-1, order="F") for _, ub in per_group] + [self.ubc]))
