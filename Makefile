@@ -19,11 +19,12 @@ setup:
 test: setup
 	$(PY) -m pytest test -q
 
-# The main job. For now: the human model's summary and its URDF. (A later issue replaces it with the solve.)
+# The main job: the thesis's straight one-stride jog (config/tasks/straight_stride.yaml) solved end to end into
+# bags/straight_stride/ (rosbag2 MCAP), then audited and plotted into bags/figures/straight_stride/.
 demo: setup
 	@mkdir -p bags
-	$(VENV)/bin/jog-model summary
-	$(VENV)/bin/jog-model urdf --out bags/default_model.urdf
+	$(VENV)/bin/jog-predict solve config/tasks/straight_stride.yaml --out bags --overwrite
+	$(VENV)/bin/jog-analyze bags/straight_stride --plots bags/figures/straight_stride
 
 bench: setup
 	@set -e; found=0; for f in bench/*.py; do \

@@ -8,7 +8,7 @@
     record: true             # write every solved motion as a rosbag2 (MCAP) bag with write_motion_bag
     sample_rate_hz: 200.0    # rate of the published / recorded samples; interfaces.md requires >= 100 Hz
                              # (config/solver.yaml sampling.rate_hz is 200: no resampling at the default)
-    max_solve_time_s: 300.0  # cap on a task's solver.max_time_s (config/solver.yaml ipopt.max_wall_time_s)
+    max_solve_time_s: 1800.0  # cap on a task's solver.max_time_s (config/solver.yaml ipopt.max_wall_time_s)
     queue_size: 4            # tasks that may wait behind the running one; one more is rejected "queue full"
     default_subject:         # the subject of a task that does not give one (SANTOS, config/model_geometry.yaml)
       stature_m: 1.80        # m; eq. 4.1's normalising height (the thesis does not state SANTOS's stature)

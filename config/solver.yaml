@@ -2,7 +2,13 @@
 # Each entry says why it has its value; "assumption" marks a numerical choice rather than a published number.
 
 formulation:
-  control_points: 9          # thesis ch. 2.2: nine control points per DOF for the stride (495 variables)
+  # Thesis ch. 2.2: nine control points per DOF for the stride (495 variables). With nine (six spans for the whole
+  # stride, three per stance) a stance foot cannot stay within the audit's 5 mm / 5 cm/s of its foothold at every
+  # 5 ms sample while the pelvis travels 0.7 m over it: every 9-point solve bent the rest of the body to make
+  # the spline's feet stand still (pelvis 13-27 cm sideways, +-40 % surges, stance knee locked, hip moments of
+  # 400-600 N*m) and none met the torque limits. The thesis held its contacts at its ~10 evaluation points only.
+  # 15 (12 spans, 825 variables) solves it (docs/formulation.md); `solver.control_points: 9` remains selectable.
+  control_points: 15
   nodes: 21                  # assumption: time nodes for the dynamic constraints and the effort integral; the
                              # gait plan's event times are added (27 nodes in all for the jog). The thesis's
                              # ~1,950 constraints imply ~10; 31 gave 672k Jacobian nonzeros and 1.2 s/iteration.
@@ -25,14 +31,21 @@ formulation:
   # and slower than 5 cm/s) with a margin. Tighter bands (1 mm, 1 cm/s, 2 mm) left the ground stage stalled
   # at an infeasibility of 0.02 after 1,000 iterations; these converged it in ~60 from the same start.
   contact_height_band_m: 0.0015
-  contact_speed_band_mps: 0.03
+  contact_speed_band_mps: 0.025  # per component: the norm stays below 0.025 * sqrt(3) = 4.3 cm/s
   contact_position_band_m: 0.005
   # A loaded sole lies flat across its width (the contact points are on the foot's midline and would let it roll):
   # assumption, the ~3 deg a 5 cm half-width tilts when its edge pad compresses by 3 mm, rounded up to 5 deg.
   contact_roll_band_rad: 0.087
   # The contact rows need only forward kinematics: they are evaluated on their own denser grid (this rate,
   # plus the time nodes) so that no foot sinks into the ground between two time nodes.
-  kinematic_rate_hz: 100
+  kinematic_rate_hz: 200  # the published sample rate: the contact rows hold at every sample the audit checks
+  # Vertical load of the stance foot in single support, farther than the clearance from a foot transfer
+  # (assumption: the stance foot carries the body; the audit counts a foot as loaded above 5 % BW).
+  single_support_min_fz_bw: 0.15
+  min_load_transfer_clearance_s: 0.02
+  # The torque rows hold at the nodes; this fraction of the limit is kept free for the excursion between them
+  # (the audit checks every 5 ms sample; a run without it exceeded a static limit by 2 % between nodes).
+  torque_margin: 0.03
   # Coulomb friction as a pyramid inside the cone of mu = 1 (the audit's |F_t| <= F_z): mu / sqrt(2).
   friction_pyramid_mu: 0.7
   # ZMP in the foot support region (eq. 2.12): the hull of the loaded contact points, grown by this margin
@@ -45,12 +58,20 @@ formulation:
 
 stages:
   # thesis sec. 4.1.4: stage 1 tracking only (w1 = 1) gives a kinematic solution; stage 2 starts from it
-  # with w1 = w2 = 0.5.
-  # Stage 0 (ours): the same tracking objective with the kinematic constraints only (contact, continuity,
-  # joint limits): a kinematically feasible start, which the thesis gets from its motion capture directly.
+  # with w1 = w2 = 0.5. Ours, in between (docs/formulation.md):
+  # - kinematic: the tracking objective with the kinematic constraints only (contact, continuity, joint limits);
+  # - ground: w1 = w2 = 0.5 with the ground-reaction rows (unilateral, friction, ZMP) but no torque limits;
+  # - torque-*: continuation on the strength: 2, 1.5, 1.2 x the limits (a jump from no limits to the real ones
+  #   left IPOPT restoring feasibility for 1,000 iterations);
+  # - tracking+effort: the thesis's stage 2, every constraint at its real limit, on a denser grid (the
+  #   21-node grid left the centre of pressure and the ankle torques outside their limits between nodes).
   - {name: kinematic, tracking: 1.0, effort: 0.0, constraints: kinematic}
-  - {name: tracking, tracking: 1.0, effort: 0.0, constraints: all}
-  - {name: tracking+effort, tracking: 0.5, effort: 0.5, constraints: all}
+  - {name: ground, tracking: 0.5, effort: 0.5,
+     constraints: "contact_height,contact_velocity,contact_position,contact_roll,unilateral,friction,zmp,flight_wrench"}
+  - {name: torque-2x, tracking: 0.5, effort: 0.5, constraints: all, torque_limit_scale: 2.0}
+  - {name: torque-1.5x, tracking: 0.5, effort: 0.5, constraints: all, torque_limit_scale: 1.5}
+  - {name: torque-1.2x, tracking: 0.5, effort: 0.5, constraints: all, torque_limit_scale: 1.2}
+  - {name: tracking+effort, tracking: 0.5, effort: 0.5, constraints: all, nodes: 71}
 
 ipopt:
   tol: 1.0e-4                  # thesis used 1e-3 optimality and feasibility tolerances (SNOPT); tighter here
@@ -58,7 +79,7 @@ ipopt:
   acceptable_tol: 1.0e-3
   acceptable_constr_viol_tol: 1.0e-3
   max_iter: 1000
-  max_wall_time_s: 300.0
+  max_wall_time_s: 1800.0  # the full solve takes ~12-15 min on this 2-core machine (bench/solve_stride.py)
   mumps_pivot_order: 0         # AMD: the automatic default was ~30x slower here (design/solver-notes.md)
   print_level: 0
 

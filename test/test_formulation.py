@@ -25,7 +25,8 @@ def small_problem():
     plan = make_gait_plan(foot_layout=FootLayout.from_model(human))
     ref = load_reference_stride(human)
     T, v = plan.stride_time_s, plan.speed_mps
-    settings = FormulationSettings.load(overrides={"nodes": 4})
+    # the mathematics does not depend on the size: 9 control points and a coarse grid keep the AD check fast
+    settings = FormulationSettings.load(overrides={"nodes": 4, "control_points": 9, "kinematic_rate_hz": 50.0})
     return build_stride_problem(human, plan, plan_reference(ref, plan, settings), ref.tracked, settings)
 
 
@@ -187,7 +188,8 @@ def test_torque_limit_scale_widens_only_the_torque_rows(small_problem):
     assert np.array_equal(lb2[ts], 2.0 * lb1[ts]) and np.array_equal(ub2[ts], 2.0 * ub1[ts])
     for name in ("strength_upper", "strength_lower"):
         sl = rows.slice(name)
-        assert np.all(ub1[sl] == 0.0) and np.all(ub2[sl] == 1.0)  # tau may exceed the curve by one peak
+        m = prob.settings.torque_margin
+        assert np.allclose(ub1[sl], -m) and np.allclose(ub2[sl], 1.0 - m)  # tau may exceed the curve by one peak
     others = np.ones(rows.size, dtype=bool)
     for name in ("torque_static", "strength_upper", "strength_lower"):
         others[rows.slice(name)] = False
@@ -197,3 +199,47 @@ def test_torque_limit_scale_widens_only_the_torque_rows(small_problem):
     assert np.array_equal(lb3, lb1) and np.array_equal(ub3, ub1)
     with pytest.raises(ValueError, match="torque_limit_scale"):
         prob.stage_bounds("all", torque_limit_scale=0.5)
+
+
+def test_with_nodes_moves_only_the_constraint_grid(small_problem):
+    from jog_prediction.formulation.stride import with_nodes
+
+    fine = with_nodes(small_problem, 9)
+    assert fine.settings.nodes == 9 and small_problem.settings.nodes == 4
+    assert len(fine.node_times) > len(small_problem.node_times)
+    assert set(np.round(np.linspace(0.0, fine.plan.duration_s, 9), 9)) <= set(np.round(fine.node_times, 9))
+    assert np.array_equal(fine.x0, small_problem.x0) and np.array_equal(fine.lbx, small_problem.lbx)
+    assert fine.n_variables == small_problem.n_variables
+    assert fine.groups[0].function is small_problem.groups[0].function  # same rows, more evaluation points
+    nlp_coarse, nlp_fine = StrideNLP(small_problem), StrideNLP(fine)
+    x = small_problem.x0
+    assert nlp_fine.objective_terms(x)[0] == pytest.approx(nlp_coarse.objective_terms(x)[0])  # tracking: exact
+    with pytest.raises(ValueError, match="nodes"):
+        with_nodes(small_problem, 1)
+
+
+def test_the_spline_knots_are_dynamic_nodes(small_problem):
+    """q'' is piecewise linear with kinks at the knots: the wrench and torques peak there."""
+    knots = small_problem.basis.interior_knots()
+    assert len(knots) == small_problem.basis.n_ctrl - 4
+    t = small_problem.node_times
+    assert all(np.min(np.abs(t - k)) < 1e-9 for k in knots)
+
+
+def test_single_support_keeps_a_minimum_load_away_from_the_transfers(small_problem):
+    prob = small_problem
+    dyn = prob.groups[0]
+    sl = dyn.rows.slice("unilateral")
+    s = prob.settings
+    ds = [(a + k * prob.plan.duration_s, b + k * prob.plan.duration_s)
+          for a, b in prob.plan.double_support_intervals() for k in (-1, 0, 1)]
+    seen_floor = seen_zero = False
+    for j, t in enumerate(dyn.times):
+        if len(prob.plan.stance_feet(t)) != 1:
+            continue
+        far = all(t < a - s.min_load_transfer_clearance_s or t > b + s.min_load_transfer_clearance_s for a, b in ds)
+        expected = s.single_support_min_fz_bw if far else 0.0
+        assert dyn.lbg[sl, j][0] == pytest.approx(expected), t
+        seen_floor |= far
+        seen_zero |= not far
+    assert seen_floor and seen_zero and s.single_support_min_fz_bw > 0.05  # above the audit's "loaded"

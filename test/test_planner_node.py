@@ -565,7 +565,7 @@ def test_parameters_come_from_planner_yaml_and_are_checked(tmp_path):
         _stop(node)
     text = log_path.read_text()
     assert "ready:" in text, text
-    assert "queue_size=7" in text and "sample_rate_hz=100 " in text and "max_solve_time_s=300" in text, text
+    assert "queue_size=7" in text and "sample_rate_hz=100 " in text and "max_solve_time_s=1800" in text, text
     assert "'mass_kg': 70.0" in text and "'stature_m': 1.8" in text and "record=True" in text, text
     bad = subprocess.run([str(BIN / "planner_node"), "--ros-args", "-p", "sample_rate_hz:=50"], env=env,
                          cwd=tmp_path, capture_output=True, text=True, timeout=30)

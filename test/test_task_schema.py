@@ -77,7 +77,7 @@ def test_defaults_are_the_thesis_straight_stride_jog():
     assert t.marker == MarkerSpec(10.0, 0.0)
     assert t.subject == SubjectSpec(1.80, 83.26, "male")
     assert t.loads == LoadsSpec(0.0, 0.0)
-    assert t.solver == SolverSpec(max_time_s=300.0, tolerance=1e-4, control_points=9, nodes=21)
+    assert t.solver == SolverSpec(max_time_s=1800.0, tolerance=1e-4, control_points=15, nodes=21)
     assert t.subject.mass_kg * 9.81 == pytest.approx(816.78, abs=0.01)  # thesis body weight
     assert t.effective_step_length_m() == pytest.approx(0.6974, abs=1e-9)  # eq. 4.1 at 2 m/s, 1.8 m
     plan = make_gait_plan(**t.gait_plan_kwargs())
@@ -198,7 +198,7 @@ def test_json_and_string_message_round_trip():
 
 def test_partial_nested_objects_take_defaults():
     t = JogTask.from_dict(_task(subject={"mass_kg": 70}, solver={"nodes": 40}))
-    assert t.subject == SubjectSpec(1.8, 70.0, "male") and t.solver.nodes == 40 and t.solver.control_points == 9
+    assert t.subject == SubjectSpec(1.8, 70.0, "male") and t.solver.nodes == 40 and t.solver.control_points == 15
 
 
 def test_error_text_names_the_field():

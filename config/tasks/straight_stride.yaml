@@ -22,7 +22,7 @@ loads:                        # external loads carried as rigid bodies (jog_pred
   backpack_kg: 0.0            # thesis ch. 4 base case: no backpack (load studies: 40 lb = 18.14 kg, 80 lb = 36.29 kg)
   left_hand_kg: 0.0           # the thesis's gun in the left hand has no stated mass: 0 (no hand load) by default
 solver:                       # the solve (the other settings: config/solver.yaml)
-  max_time_s: 300.0           # config/solver.yaml ipopt.max_wall_time_s
+  max_time_s: 1800.0          # config/solver.yaml ipopt.max_wall_time_s
   tolerance: 1.0e-4           # config/solver.yaml ipopt.tol (the thesis's 1e-3 with SNOPT is the loosest allowed)
-  control_points: 9           # thesis ch. 2.2: nine B-spline control points per DOF (config/solver.yaml)
+  control_points: 15          # thesis ch. 2.2 has 9; 15 holds the feet at every sample (config/solver.yaml)
   nodes: 21                   # config/solver.yaml formulation.nodes (assumption there)

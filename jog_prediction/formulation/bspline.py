@@ -155,6 +155,11 @@ class BSplineBasis:
             raise ValueError(f"derivative must be an integer >= 0, got {derivative!r}")
         return self._basis(self._times(t), self.degree, derivative)
 
+    def interior_knots(self) -> np.ndarray:
+        """The distinct knots strictly inside (0, T): where q'' has its kinks."""
+        k = np.unique(np.asarray(self.knots, dtype=float))
+        return k[(k > k[0]) & (k < k[-1])]
+
     def matrices(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(B0, B1, B2): values and 1st and 2nd time derivatives of the basis, each (n_times, n_ctrl)."""
         tt = self._times(t)

@@ -18,6 +18,7 @@ class StageSettings:
     constraints: str = "all"  # "kinematic": contact, continuity and joint limits only; "all": every block
     # Continuation on the strength: the torque rows allow this multiple of the limits (1 = the real ones).
     torque_limit_scale: float = 1.0
+    nodes: int | None = None  # this stage's time nodes (None: the formulation's); same control points
 
 
 @dataclass(frozen=True)
@@ -29,6 +30,9 @@ class FormulationSettings:
     contact_speed_band_mps: float = 0.01
     contact_position_band_m: float = 0.002
     contact_roll_band_rad: float = 0.087
+    single_support_min_fz_bw: float = 0.0
+    min_load_transfer_clearance_s: float = 0.02
+    torque_margin: float = 0.0
     friction_pyramid_mu: float = 0.7
     zmp_margin_m: float = 0.01
     acceleration_continuity_epsilon: float = 1.0
@@ -52,7 +56,8 @@ class FormulationSettings:
         ipopt = dict(cfg.get("ipopt", {}))
         wall = float(ipopt.pop("max_wall_time_s", cls.max_wall_time_s))
         stages = tuple(StageSettings(str(s["name"]), float(s["tracking"]), float(s["effort"]),
-                                     str(s.get("constraints", "all")), float(s.get("torque_limit_scale", 1.0)))
+                                     str(s.get("constraints", "all")), float(s.get("torque_limit_scale", 1.0)),
+                                     int(s["nodes"]) if s.get("nodes") is not None else None)
                        for s in cfg.get("stages", []))
         for st in stages:
             if not st.torque_limit_scale >= 1.0:

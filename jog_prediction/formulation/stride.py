@@ -27,6 +27,7 @@ pressure at the ZMP, between the feet.)
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Callable, Sequence
 
@@ -315,17 +316,30 @@ def _dynamic_bounds(rows: NodeRows, plan: GaitPlan, t: float,
                     settings: FormulationSettings) -> tuple[np.ndarray, np.ndarray]:
     lb = np.full(rows.size, -np.inf)
     ub = np.full(rows.size, np.inf)
-    lb[rows.slice("torque_static")], ub[rows.slice("torque_static")] = -1.0, 1.0
-    ub[rows.slice("strength_upper")] = 0.0
-    ub[rows.slice("strength_lower")] = 0.0
+    m = settings.torque_margin  # the rows hold at the nodes; the margin keeps the limits between them
+    lb[rows.slice("torque_static")], ub[rows.slice("torque_static")] = -1.0 + m, 1.0 - m
+    ub[rows.slice("strength_upper")] = -m
+    ub[rows.slice("strength_lower")] = -m
     if plan.stance_feet(t):
         lb[rows.slice("unilateral")] = 0.0
+        # In single support away from the transfers the stance foot carries the body: a load near zero
+        # there made the centre of pressure (moment / F_z) swing 10 cm off the foot between two nodes.
+        clear = settings.min_load_transfer_clearance_s
+        if len(plan.stance_feet(t)) == 1 and all(t < a - clear or t > b + clear
+                                                 for a, b in _periodic_intervals(plan)):
+            lb[rows.slice("unilateral")] = settings.single_support_min_fz_bw
         lb[rows.slice("friction")] = 0.0
         lb[rows.slice("zmp")] = 0.0
     else:  # flight: the motion must need no external wrench
         band = settings.flight_wrench_band_bw
         lb[rows.slice("flight_wrench")], ub[rows.slice("flight_wrench")] = -band, band
     return lb, ub
+
+
+def _periodic_intervals(plan: GaitPlan) -> list[tuple[float, float]]:
+    """The double supports, also shifted by +-T (the stride repeats)."""
+    T = plan.duration_s
+    return [(a + k * T, b + k * T) for a, b in plan.double_support_intervals() for k in (-1, 0, 1)]
 
 
 def _kinematic_bounds(rows: NodeRows, plan: GaitPlan, t: float,
@@ -371,14 +385,20 @@ def _merge_times(*arrays: np.ndarray) -> np.ndarray:
     return np.array(keep)
 
 
-def _time_nodes(plan: GaitPlan, n_nodes: int, refine_after_s: Sequence[float] = ()) -> np.ndarray:
-    """Uniform nodes, the gait events, and extra nodes just before and after each double support: there the
-    load and the ZMP move from one foot to the other, faster than a uniform grid resolves."""
+def _time_nodes(plan: GaitPlan, n_nodes: int, refine_after_s: Sequence[float] = (),
+                knots: Sequence[float] = ()) -> np.ndarray:
+    """Uniform nodes, the gait events, the spline's knots, and extra nodes just before and after each double
+    support: there the load and the ZMP move from one foot to the other, faster than a uniform grid resolves.
+
+    q'' of a cubic spline is piecewise linear with kinks at the knots, so the needed wrench and the torques
+    are extreme there: the worst violations of a solve on a uniform grid sat at knots, between nodes.
+    """
     T = plan.duration_s
     extra = [t for start, end in plan.double_support_intervals() for d in refine_after_s
              for t in (start - d, end + d, T + start - d)]  # T + start: the transfer at t = 0 recurs at T
     extra = np.array([t for t in extra if 0.0 < t < T])
-    return _merge_times(np.linspace(0.0, T, n_nodes), np.clip(plan.event_times_s(), 0.0, T), extra)
+    return _merge_times(np.linspace(0.0, T, n_nodes), np.clip(plan.event_times_s(), 0.0, T), extra,
+                        np.clip(np.asarray(knots, dtype=float), 0.0, T))
 
 
 def _kinematic_times(plan: GaitPlan, dynamic: np.ndarray, rate_hz: float) -> np.ndarray:
@@ -415,6 +435,20 @@ def plan_reference(reference, plan: GaitPlan, settings: FormulationSettings) -> 
     return lambda t: reference.at_time(t, T, v, gt1_offset_m=x0, keep_surge=keep)
 
 
+def with_nodes(problem: StrideProblem, nodes: int) -> StrideProblem:
+    """The same problem (variables, objective, bounds) with its constraints on another time grid."""
+    if not isinstance(nodes, int) or nodes < 2:
+        raise ValueError(f"nodes must be an integer >= 2, got {nodes!r}")
+    settings = dataclasses.replace(problem.settings, nodes=nodes)
+    plan = problem.plan
+    dyn, kin = problem.groups
+    t_nodes = _time_nodes(plan, nodes, settings.transfer_refinement_s, problem.basis.interior_knots())
+    t_kin = _kinematic_times(plan, t_nodes, settings.kinematic_rate_hz)
+    groups = (_group(dyn.name, dyn.function, dyn.rows, t_nodes, plan, settings, _dynamic_bounds, effort=True),
+              _group(kin.name, kin.function, kin.rows, t_kin, plan, settings, _kinematic_bounds, effort=False))
+    return dataclasses.replace(problem, settings=settings, groups=groups)
+
+
 def build_stride_problem(human: HumanModel, plan: GaitPlan, reference: ReferenceFn, tracked: Sequence[bool],
                          settings: FormulationSettings | None = None) -> StrideProblem:
     """The NLP pieces for one stride; ``reference(t)`` gives the (n, 55) tracking reference at times t."""
@@ -425,7 +459,7 @@ def build_stride_problem(human: HumanModel, plan: GaitPlan, reference: Reference
     torque = load_torque_limits(human.subject.mass_kg)
     strength = load_strength_model(human.subject.mass_kg)
     dyn_rows, dyn_fn, kin_rows, kin_fn, sample_fn = _node_functions(human, sym, torque, strength, settings)
-    t_nodes = _time_nodes(plan, settings.nodes, settings.transfer_refinement_s)
+    t_nodes = _time_nodes(plan, settings.nodes, settings.transfer_refinement_s, basis.interior_knots())
     t_kin = _kinematic_times(plan, t_nodes, settings.kinematic_rate_hz)
     groups = (_group("dynamic", dyn_fn, dyn_rows, t_nodes, plan, settings, _dynamic_bounds, effort=True),
               _group("kinematic", kin_fn, kin_rows, t_kin, plan, settings, _kinematic_bounds, effort=False))

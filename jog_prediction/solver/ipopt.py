@@ -13,7 +13,7 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
-from ..formulation.stride import StrideProblem, node_parameters
+from ..formulation.stride import StrideProblem, node_parameters, with_nodes
 from ..model.joints import DOF_NAMES, NDOF
 from ..motion import Motion, SolveStage, SolveSummary
 from .nlp import StrideNLP
@@ -82,15 +82,51 @@ class StrideSolution:
     stage_x: tuple[np.ndarray, ...] = ()  # the solution after each stage that ran (warm starts, diagnosis)
 
 
-def solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
-                 max_wall_time_s: float | None = None) -> StrideSolution:
-    """Run the stages of ``problem.settings`` (tracking, then tracking + effort), each warm-started."""
-    t_setup = time.perf_counter()
+@dataclass
+class _Instance:
+    """One IPOPT set-up for one time grid: the problem on that grid, its NLP callbacks and two solvers."""
+
+    problem: StrideProblem
+    nlp: StrideNLP
+    callback: "_IterationCallback"
+    cold: ca.Function
+    warm: ca.Function
+    ng: int
+
+
+def _instance(problem: StrideProblem, budget: float, report) -> _Instance:
     nlp = StrideNLP(problem)
     X, w, f, g = nlp.expressions()
     lbg, ubg = nlp.bounds()
-    budget = float(max_wall_time_s or problem.settings.max_wall_time_s)
     opts = {f"ipopt.{k}": v for k, v in problem.settings.ipopt}
+    cb = _IterationCallback(X.shape[0], g.shape[0], 2, lbg, ubg, report)
+    grad_f, jac_g, hess_lag = nlp.casadi_functions()
+    opts.update({"iteration_callback": cb, "print_time": False, "ipopt.sb": "yes", "ipopt.max_wall_time": budget,
+                 "grad_f": grad_f, "jac_g": jac_g, "hess_lag": hess_lag,
+                 "calc_lam_p": False, "calc_lam_x": False})
+    name = f"stride_{len(problem.node_times)}"
+    cold = ca.nlpsol(name, "ipopt", {"x": X, "p": w, "f": f, "g": g}, opts)
+    # Later stages start from the previous stage's primal-dual solution. IPOPT's default start pushes every
+    # variable away from its bounds (control points sit on joint limits), which broke the velocity
+    # continuity rows by ~4 rad/s at each stage's first iterate; the warm-start options keep the point.
+    warm_opts = dict(problem.settings.ipopt_warm_start)
+    warm = cold
+    if warm_opts:
+        wo = dict(opts)
+        wo.update({f"ipopt.{k}": v for k, v in warm_opts.items()})
+        warm = ca.nlpsol(name + "_warm", "ipopt", {"x": X, "p": w, "f": f, "g": g}, wo)
+    return _Instance(problem, nlp, cb, cold, warm, int(g.shape[0]))
+
+
+def solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
+                 max_wall_time_s: float | None = None) -> StrideSolution:
+    """Run the stages of ``problem.settings``, each warm-started from the one before.
+
+    A stage with its own ``nodes`` runs on that time grid (the same control points): the first stages
+    converge on a coarse grid, the last one holds the dynamic constraints densely between them.
+    """
+    t_setup = time.perf_counter()
+    budget = float(max_wall_time_s or problem.settings.max_wall_time_s)
     t_start = time.perf_counter()
     state = {"stage": "", "t0": t_start}
 
@@ -104,26 +140,22 @@ def solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
         state["cancelled"] = state.get("cancelled", False) or stop
         return stop
 
-    cb = _IterationCallback(X.shape[0], g.shape[0], 2, lbg, ubg, report)
-    grad_f, jac_g, hess_lag = nlp.casadi_functions()
-    opts.update({"iteration_callback": cb, "print_time": False, "ipopt.sb": "yes", "ipopt.max_wall_time": budget,
-                 "grad_f": grad_f, "jac_g": jac_g, "hess_lag": hess_lag,
-                 "calc_lam_p": False, "calc_lam_x": False})
-    solver = ca.nlpsol("stride", "ipopt", {"x": X, "p": w, "f": f, "g": g}, opts)
-    # Later stages start from the previous stage's primal-dual solution. IPOPT's default start pushes every
-    # variable away from its bounds (control points sit on joint limits), which broke the velocity
-    # continuity rows by ~4 rad/s at each stage's first iterate; the warm-start options keep the point.
-    warm = dict(problem.settings.ipopt_warm_start)
-    warm_solver = solver
-    if warm:
-        warm_opts = dict(opts)
-        warm_opts.update({f"ipopt.{k}": v for k, v in warm.items()})
-        warm_solver = ca.nlpsol("stride_warm", "ipopt", {"x": X, "p": w, "f": f, "g": g}, warm_opts)
+    instances: dict[int, _Instance] = {}
+
+    def instance_for(nodes: int | None) -> _Instance:
+        n = int(nodes or problem.settings.nodes)
+        if n not in instances:
+            variant = problem if n == problem.settings.nodes else with_nodes(problem, n)
+            instances[n] = _instance(variant, budget, report)
+        return instances[n]
+
+    inst = instance_for(None)
     setup_s = time.perf_counter() - t_setup
 
     x = problem.x0.copy()
     lam_x = np.zeros_like(x)
-    lam_g = np.zeros(g.shape[0])
+    lam_g = np.zeros(inst.ng)
+    previous: _Instance | None = None
     stages: list[SolveStage] = []
     stage_x: list[np.ndarray] = []
     message = ""
@@ -133,15 +165,20 @@ def solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
             message = f"time limit of {budget:.0f} s reached before stage {st.name}"
             break
         state["stage"] = st.name
+        t_inst = time.perf_counter()
+        inst = instance_for(st.nodes)
+        setup_s += time.perf_counter() - t_inst
+        cb = inst.callback
         cb.iteration = 0
         t0 = time.perf_counter()
-        lbg_s, ubg_s = nlp.bounds(st.constraints, st.torque_limit_scale)
+        lbg_s, ubg_s = inst.nlp.bounds(st.constraints, st.torque_limit_scale)
         cb.lbg, cb.ubg = lbg_s, ubg_s
         args = dict(x0=x, p=[st.tracking, st.effort], lbx=problem.lbx, ubx=problem.ubx, lbg=lbg_s, ubg=ubg_s)
-        run = solver
-        if k > 0:
+        run = inst.cold
+        if previous is inst:  # same rows: the previous multipliers are this problem's
             args.update(lam_x0=lam_x, lam_g0=lam_g)
-            run = warm_solver
+            run = inst.warm
+        previous = inst
         sol = run(**args)
         stats = run.stats()
         x = np.array(sol["x"]).ravel()
@@ -162,7 +199,7 @@ def solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
             message = f"stage {st.name}: IPOPT {status} after {stats.get('iter_count', 0)} iterations " \
                       f"(constraint violation {viol:.3g})"
             break
-    f1, f2 = nlp.objective_terms(x)
+    f1, f2 = inst.nlp.objective_terms(x)
     success = len(stages) == len(problem.settings.stages) and all(s.success for s in stages)
     summary = SolveSummary(
         task_id="",
@@ -173,9 +210,9 @@ def solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
         iterations=sum(s.iterations for s in stages),
         wall_time_s=time.perf_counter() - t_setup,
         stages=tuple(stages),
-        n_variables=int(X.shape[0]),
-        n_constraints=int(g.shape[0]),
-        extra={"setup_s": setup_s, "nodes": int(len(problem.node_times))},
+        n_variables=int(problem.n_variables),
+        n_constraints=inst.ng,
+        extra={"setup_s": setup_s, "nodes": int(len(inst.problem.node_times))},
     )
     return StrideSolution(x, summary, tuple(stage_x))
 

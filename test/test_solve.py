@@ -1,0 +1,243 @@
+"""The thesis's straight stride, solved once for the whole session, checked from its bag with pinocchio alone.
+
+One real IPOPT solve (`jog-predict solve config/tasks/straight_stride.yaml`, the README's main job) writes a
+bag; every check below reads that bag back (URDF, trajectory, wrenches) and recomputes the physics at every
+published sample (200 Hz), not at the optimisation nodes. The limits are those of the issue "one-stride
+straight jogging"; ``jog_prediction.analysis.audit`` implements the same checks for `jog-analyze`, and the
+tests here recompute the key ones again in a few lines each so that a bug in the audit cannot hide one.
+"""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from jog_msgs_py.task import thesis_task_path
+from jog_prediction.analysis.audit import audit_motion, dof_permutation, load_urdf_model
+from jog_prediction.bag import read_motion
+
+REPO = Path(__file__).resolve().parents[1]
+BIN = Path(sys.executable).parent
+CONTACTS = {"left": ("l_heel", "l_midfoot", "l_toe"), "right": ("r_heel", "r_midfoot", "r_toe")}
+WRENCH_FRAME = {"left": "l_sole", "right": "r_sole"}
+ROOT = ("GT1", "GT2", "GT3", "GR1", "GR2", "GR3")
+
+
+@pytest.fixture(scope="session")
+def solved(tmp_path_factory):
+    """(the JSON summary printed last, the recorded motion, the bag directory, stderr) of one solve."""
+    out = tmp_path_factory.mktemp("solve")
+    proc = subprocess.run([str(BIN / "jog-predict"), "solve", str(thesis_task_path()), "--out", str(out)],
+                          capture_output=True, text=True, timeout=3600, cwd=out)
+    lines = proc.stdout.strip().splitlines()
+    assert lines, f"jog-predict printed nothing; stderr tail:\n{proc.stderr[-3000:]}"
+    summary = json.loads(lines[-1])
+    assert proc.returncode == 0 and summary["success"], (
+        f"the thesis task did not solve: {summary.get('message')}\nstderr tail:\n{proc.stderr[-3000:]}")
+    bag = out / "straight_stride"
+    return summary, read_motion(bag), bag, proc.stderr
+
+
+@pytest.fixture(scope="session")
+def physics(solved):
+    """Quantities recomputed with pinocchio from the bag's URDF at every sample."""
+    _, rec, _, _ = solved
+    model = load_urdf_model(rec.urdf)  # gravity from config/model_geometry.yaml, as the model builder's
+    data = model.createData()
+    perm = dof_permutation(model, rec.dof_names)
+    names = [rec.dof_names[k] for k in perm]
+    Q, V, A, TAU = (np.asarray(x)[:, perm] for x in (rec.q, rec.qd, rec.qdd, rec.tau))
+    frame_ids = {f: model.getFrameId(f) for side in CONTACTS for f in CONTACTS[side] + (WRENCH_FRAME[side],)}
+    n = len(rec.time_s)
+    tau_id = np.zeros_like(TAU)
+    residual = np.zeros((n, 6))
+    points = {f: np.zeros((n, 3)) for side in CONTACTS for f in CONTACTS[side]}
+    speeds = {f: np.zeros(n) for f in points}
+    com = np.zeros((n, 3))
+    root_j = model.getJointId("GR3")
+    for k in range(n):
+        pin.forwardKinematics(model, data, Q[k], V[k])
+        pin.updateFramePlacements(model, data)
+        fext = pin.StdVec_Force()
+        for _ in range(model.njoints):
+            fext.append(pin.Force.Zero())
+        for side, W in (("left", rec.grf_left[k]), ("right", rec.grf_right[k])):
+            fid = frame_ids[WRENCH_FRAME[side]]
+            j = model.frames[fid].parentJoint
+            oMi = data.oMi[j]
+            # the bag's world wrench (force, moment about the world origin) in the joint's local frame
+            fext[j] = fext[j] + oMi.actInv(pin.Force(np.asarray(W[:3]), np.asarray(W[3:])))
+        tau_id[k] = pin.rnea(model, data, Q[k], V[k], A[k], fext)
+        c = pin.centerOfMass(model, data, Q[k])
+        com[k] = c
+        # the root joint's generalised force is the unbalanced wrench: as a world wrench about the CoM
+        f_root = data.f[root_j]
+        w_world = data.oMi[root_j].act(f_root)
+        residual[k, :3] = w_world.linear
+        residual[k, 3:] = w_world.angular - np.cross(c, w_world.linear)
+        for f in points:
+            points[f][k] = data.oMf[frame_ids[f]].translation
+            speeds[f][k] = np.linalg.norm(pin.getFrameVelocity(model, data, frame_ids[f],
+                                                               pin.LOCAL_WORLD_ALIGNED).linear)
+    act = np.array([nm not in ROOT for nm in names])
+    return dict(model=model, names=names, Q=Q, TAU=TAU, tau_id=tau_id, act=act, residual=residual,
+                points=points, speeds=speeds, com=com, bw=float(rec.body_weight_n))
+
+
+def _loaded(rec, side, bw):
+    W = rec.grf_left if side == "left" else rec.grf_right
+    return np.asarray(W)[:, 2] > 0.05 * bw
+
+
+# ---- the solve and its report --------------------------------------------------------------------------
+def test_summary_reports_a_converged_two_stage_solve(solved):
+    summary, rec, bag, stderr = solved
+    assert summary["id"] == "straight_stride" and summary["success"] is True
+    assert Path(summary["bag_path"]).name == "straight_stride" and bag.is_dir()
+    assert summary["iterations"] > 0 and summary["wall_time_s"] > 0
+    assert summary["constraint_violation"] <= 1e-3  # the thesis's feasibility tolerance
+    assert set(summary["objective_terms"]) >= {"tracking", "effort"}
+    assert "iteration" in stderr  # progress on the long work
+    assert rec.result["success"] is True and rec.result["id"] == "straight_stride"
+    assert 1.0 / np.median(np.diff(rec.time_s)) >= 100.0  # published at >= 100 Hz
+
+
+def test_the_audit_of_the_bag_passes_at_every_sample(solved):
+    _, rec, _, _ = solved
+    report = audit_motion(rec, periodicity="stride")
+    assert report.passed, report.text()
+
+
+# ---- physics recomputed here, independently of the audit module -------------------------------------
+def test_published_torques_are_inverse_dynamics_with_the_foot_wrenches(physics):
+    p = physics
+    peak = np.abs(p["TAU"][:, p["act"]]).max()
+    err = np.abs(p["tau_id"][:, p["act"]] - p["TAU"][:, p["act"]]).max()
+    assert err <= 1e-3 * peak, f"torque mismatch {err:.3g} N*m (peak {peak:.1f})"
+
+
+def test_ground_reactions_balance_the_motion(physics):
+    p = physics
+    force = np.linalg.norm(p["residual"][:, :3], axis=1).max()
+    moment = np.linalg.norm(p["residual"][:, 3:], axis=1).max()
+    assert force <= 0.01 * p["bw"], f"residual root force {force:.2f} N > 1 % BW"
+    assert moment <= 0.01 * p["bw"], f"residual root moment {moment:.2f} N*m > 1 % BW*m"
+
+
+def test_feet_stay_on_or_above_the_ground_and_do_not_slide_when_loaded(solved, physics):
+    _, rec, _, _ = solved
+    p = physics
+    lowest = min(p["points"][f][:, 2].min() for f in p["points"])
+    assert lowest >= -0.002, f"a contact point {lowest * 1e3:.1f} mm below the ground"
+    for side, frames in CONTACTS.items():
+        loaded = _loaded(rec, side, p["bw"])
+        assert loaded.any(), f"the {side} foot never carries load"
+        z = np.stack([p["points"][f][:, 2] for f in frames], axis=1)
+        low = np.argmin(z, axis=1)
+        height = z[np.arange(len(low)), low]
+        speed = np.stack([p["speeds"][f] for f in frames], axis=1)[np.arange(len(low)), low]
+        assert height[loaded].max() <= 0.005, f"{side} foot loaded {height[loaded].max() * 1e3:.1f} mm up"
+        assert speed[loaded].max() <= 0.05, f"{side} foot loaded and sliding at {speed[loaded].max():.3f} m/s"
+
+
+def test_centre_of_pressure_of_each_loaded_foot_is_under_it(solved, physics):
+    from jog_prediction.analysis.audit import distance_to_hull, zmp_of_wrench
+
+    _, rec, _, _ = solved
+    p = physics
+    for side, frames in CONTACTS.items():
+        W = np.asarray(rec.grf_left if side == "left" else rec.grf_right)
+        for k in np.flatnonzero(_loaded(rec, side, p["bw"])):
+            cop = np.asarray(zmp_of_wrench(W[k]))[:2]
+            hull = np.array([p["points"][f][k, :2] for f in frames])
+            d = distance_to_hull(cop, hull)
+            assert d <= 0.05, f"{side} COP {d:.3f} m off the foot at t = {rec.time_s[k]:.3f} s"
+
+
+def test_contact_forces_push_and_stay_in_the_friction_cone(solved):
+    _, rec, _, _ = solved
+    for W in (np.asarray(rec.grf_left), np.asarray(rec.grf_right)):
+        assert W[:, 2].min() >= -1.0  # N: no pulling on the ground
+        ft = np.linalg.norm(W[:, :2], axis=1)
+        assert np.all(ft <= np.maximum(W[:, 2], 0.0) + 1e-6)
+
+
+def test_joint_and_effort_limits_of_the_urdf_hold(physics):
+    p = physics
+    m = p["model"]
+    lo, hi = m.lowerPositionLimit, m.upperPositionLimit
+    for j, nm in enumerate(p["names"]):
+        if nm == "GT1":
+            continue
+        assert p["Q"][:, j].min() >= lo[j] - 1e-6 and p["Q"][:, j].max() <= hi[j] + 1e-6, nm
+        if p["act"][j]:
+            assert np.abs(p["TAU"][:, j]).max() <= m.effortLimit[j] * (1 + 1e-6), (
+                f"{nm}: {np.abs(p['TAU'][:, j]).max():.1f} N*m > effort {m.effortLimit[j]:.1f}")
+
+
+def test_the_stride_is_periodic(solved):
+    _, rec, _, _ = solved
+    keep = [i for i, nm in enumerate(rec.dof_names) if nm != "GT1"]
+    gap = np.abs(rec.q[-1, keep] - rec.q[0, keep]).max()
+    assert gap <= 1e-3, f"q(T) - q(0) = {gap:.2e}"
+    gt1 = rec.dof_names.index("GT1")
+    assert rec.q[-1, gt1] - rec.q[0, gt1] > 1.0  # it went forward: two steps of ~0.7 m
+
+
+# ---- it looks like jogging ----------------------------------------------------------------------------
+def test_each_foot_carries_the_body_through_its_stance(solved):
+    """Vertical GRF in body weights: one loading phase per foot and stride, peaks of jogging size.
+
+    (Not yet a single peak: the solve's vertical force dips after heel-off and rises again for the push-off;
+    docs/formulation.md, open problems.)"""
+    _, rec, _, _ = solved
+    bw = rec.body_weight_n
+    for W in (np.asarray(rec.grf_left), np.asarray(rec.grf_right)):
+        fz = W[:, 2] / bw
+        loaded = fz > 0.05
+        # one contiguous loaded interval (allowing the stride's wrap-around at t = 0 / T)
+        changes = int(np.count_nonzero(np.diff(loaded.astype(int)) != 0))
+        assert changes <= 2, f"{changes} load on/off changes in one stride"
+        assert 1.2 <= fz.max() <= 3.5, f"vertical GRF peak {fz.max():.2f} BW"
+        assert 0.35 <= loaded.mean() <= 0.65, f"stance {loaded.mean():.2f} of the stride"
+
+
+def test_fore_aft_grf_brakes_then_propels(solved):
+    _, rec, _, _ = solved
+    bw = rec.body_weight_n
+    for W in (np.asarray(rec.grf_left), np.asarray(rec.grf_right)):
+        stance = np.flatnonzero(W[:, 2] > 0.05 * bw)
+        fx = W[stance, 0] / bw
+        half = len(fx) // 2
+        assert fx[:half].min() < -0.02, "no braking in the first half of stance"
+        assert fx[half:].max() > 0.02, "no propulsion in the second half of stance"
+        assert np.argmin(fx) < np.argmax(fx)
+
+
+def test_hip_and_knee_move_with_jogging_amplitude(solved):
+    _, rec, _, _ = solved
+    deg = np.degrees
+    for side in ("Left", "Right"):
+        hip = deg(rec.q[:, rec.dof_names.index(f"{side}Hip_FlexionExtension")])
+        knee = deg(rec.q[:, rec.dof_names.index(f"{side}Knee_ExtensionFlexion")])
+        assert 25.0 <= hip.max() - hip.min() <= 80.0, f"{side} hip range {hip.max() - hip.min():.0f} deg"
+        # knee flexion is negative (model/joints.py): swing flexion of jogging is 60-110 deg
+        assert -130.0 <= knee.min() <= -50.0, f"{side} knee peak flexion {knee.min():.0f} deg"
+
+
+def test_jog_analyze_writes_the_thesis_figures(solved, tmp_path):
+    _, _, bag, _ = solved
+    proc = subprocess.run([str(BIN / "jog-analyze"), str(bag), "--plots", str(tmp_path)],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr + proc.stdout
+    assert "audit passed" in proc.stdout
+    pngs = sorted(p.name for p in tmp_path.glob("*.png"))
+    assert len(pngs) >= 4 and any(n.startswith("slices_") for n in pngs), pngs
+    for p in tmp_path.glob("*.png"):
+        assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size > 10_000
