@@ -127,7 +127,7 @@ def solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
     """
     t_setup = time.perf_counter()
     budget = float(max_wall_time_s or problem.settings.max_wall_time_s)
-    t_start = time.perf_counter()
+    t_start = time.perf_counter()  # reset below: the limit counts from the first solver's set-up on
     state = {"stage": "", "t0": t_start}
 
     def report(it, obj, viol):
@@ -151,6 +151,10 @@ def solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
 
     inst = instance_for(None)
     setup_s = time.perf_counter() - t_setup
+    # The time limit counts the solve, as before per-grid set-ups existed: building the first problem's
+    # derivatives is set-up (reported as setup_s); later grids' set-ups count toward the limit.
+    t_start = time.perf_counter()
+    state["t0"] = t_start
 
     x = problem.x0.copy()
     lam_x = np.zeros_like(x)
