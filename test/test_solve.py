@@ -100,7 +100,7 @@ def test_summary_reports_a_converged_two_stage_solve(solved):
     summary, rec, bag, stderr = solved
     assert summary["id"] == "straight_stride" and summary["success"] is True
     assert Path(summary["bag_path"]).name == "straight_stride" and bag.is_dir()
-    assert summary["iterations"] > 0 and summary["wall_time_s"] > 0
+    assert summary["iterations"] > 0 and summary["solve_time_s"] > 0
     assert summary["constraint_violation"] <= 1e-3  # the thesis's feasibility tolerance
     assert set(summary["objective_terms"]) >= {"tracking", "effort"}
     assert "iteration" in stderr  # progress on the long work
