@@ -13,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
+from synthetic import sine_joint_motion
 import yaml
 
 from jog_msgs_py import topics as T
@@ -39,15 +41,8 @@ def human():
 
 @pytest.fixture(scope="module")
 def motion(human) -> Motion:
-    t = np.arange(N) / 100.0
-    nd = len(human.dof_names)
-    k = np.arange(1, nd + 1)[None, :]
+    t, q, qd, qdd, tau = sine_joint_motion(len(human.dof_names), N)
     w = 2 * np.pi * 1.4
-    phase = 0.1 * k
-    q = 0.3 * np.sin(w * t[:, None] + phase)
-    qd = 0.3 * w * np.cos(w * t[:, None] + phase)
-    qdd = -0.3 * w * w * np.sin(w * t[:, None] + phase)
-    tau = 10.0 * np.cos(w * t[:, None] + 0.05 * k) + k
     grf_l = np.stack([np.sin(w * t + i) * (100 + 10 * i) for i in range(6)], axis=1)
     grf_r = np.stack([np.cos(w * t + i) * (200 + 10 * i) for i in range(6)], axis=1)
     zmp = np.stack([0.1 + t, 0.05 * np.sin(w * t), np.zeros_like(t)], axis=1)

@@ -13,6 +13,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from synthetic import sine_joint_motion
+
 from jog_msgs_py import conversions as C
 from jog_msgs_py import topics as T
 from jog_prediction.analysis.audit import dof_permutation, load_urdf_model
@@ -44,15 +46,8 @@ def human():
 @pytest.fixture(scope="module")
 def built(human) -> tuple[Motion, dict[str, np.ndarray]]:
     """The motion and the COP each foot's wrench was built from."""
-    t = np.arange(N) / 100.0
-    nd = len(human.dof_names)
-    k = np.arange(1, nd + 1)[None, :]
+    t, q, qd, qdd, tau = sine_joint_motion(len(human.dof_names), N)
     w = 2 * np.pi * 1.4
-    phase = 0.1 * k
-    q = 0.3 * np.sin(w * t[:, None] + phase)
-    qd = 0.3 * w * np.cos(w * t[:, None] + phase)
-    qdd = -0.3 * w * w * np.sin(w * t[:, None] + phase)
-    tau = 10.0 * np.cos(w * t[:, None] + 0.05 * k) + k
     bw = float(human.body_weight_n)
     cop_l = np.stack([0.3 + t, 0.1 + 0.02 * np.sin(w * t), np.zeros_like(t)], axis=1)
     cop_r = np.stack([0.5 + 2 * t, -0.1 + 0.01 * np.cos(w * t), np.zeros_like(t)], axis=1)
