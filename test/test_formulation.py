@@ -99,6 +99,38 @@ def test_hand_assembled_derivatives_equal_casadi_ad(small_problem):
     assert not np.any((H_ref != 0) & ~Hpat)
 
 
+def test_a_stage_sees_only_its_bounded_rows_with_the_same_derivatives(small_problem):
+    """The kinematic stage's NLP drops the rows it leaves unbounded; what remains equals the full NLP's rows."""
+    full = StrideNLP(small_problem)
+    rows = StrideNLP.bounded_rows(small_problem, "kinematic")
+    part = StrideNLP(small_problem, rows=rows)
+    assert 0 < part.ng == rows.size < full.ng
+    lb_full, ub_full = full.bounds("kinematic")
+    lb, ub = part.bounds("kinematic")
+    assert np.all(np.isfinite(lb) | np.isfinite(ub))
+    assert np.array_equal(lb, lb_full[rows]) and np.array_equal(ub, ub_full[rows])
+    # the dropped rows are exactly the unbounded ones
+    dropped = np.setdiff1d(np.arange(full.ng), rows)
+    assert np.all(np.isinf(lb_full[dropped]) & np.isinf(ub_full[dropped]))
+
+    rng = np.random.default_rng(4)
+    x = small_problem.x0 + 0.01 * rng.normal(size=small_problem.x0.size)
+    p = np.array([0.5, 0.5])
+    lam = rng.normal(size=part.ng)
+    lam_full = np.zeros(full.ng)
+    lam_full[rows] = lam
+    (_, jf, hf), (_, jp, hp) = full.casadi_functions(), part.casadi_functions()
+    g_full, J_full = jf(x, p)
+    g_part, J_part = jp(x, p)
+    assert np.array_equal(np.array(g_part).ravel(), np.array(g_full).ravel()[rows])
+    assert np.array_equal(np.array(ca.densify(J_part)), np.array(ca.densify(J_full))[rows])
+    assert np.allclose(np.array(ca.densify(hp(x, p, 0.7, lam))), np.array(ca.densify(hf(x, p, 0.7, lam_full))),
+                       rtol=0, atol=1e-12 * float(np.max(np.abs(np.array(ca.densify(hf(x, p, 0.7, lam_full)))))))
+    _, _, _, g_expr = part.expressions()
+    assert g_expr.shape[0] == part.ng
+    np.testing.assert_array_equal(part.full_multipliers(lam)[rows], lam)
+
+
 def test_joint_limits_hold_between_nodes_through_the_control_point_bounds(small_problem):
     """Bounding the control points bounds the whole spline (convex hull property), not only the nodes."""
     prob = small_problem

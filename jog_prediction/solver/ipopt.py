@@ -94,8 +94,8 @@ class _Instance:
     ng: int
 
 
-def _instance(problem: StrideProblem, budget: float, report) -> _Instance:
-    nlp = StrideNLP(problem)
+def _instance(problem: StrideProblem, budget: float, report, rows: np.ndarray | None = None) -> _Instance:
+    nlp = StrideNLP(problem, rows=rows)
     X, w, f, g = nlp.expressions()
     lbg, ubg = nlp.bounds()
     opts = {f"ipopt.{k}": v for k, v in problem.settings.ipopt}
@@ -140,16 +140,23 @@ def solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
         state["cancelled"] = state.get("cancelled", False) or stop
         return stop
 
-    instances: dict[int, _Instance] = {}
+    variants: dict[int, StrideProblem] = {}
+    instances: dict[tuple[int, bytes], _Instance] = {}
 
-    def instance_for(nodes: int | None) -> _Instance:
-        n = int(nodes or problem.settings.nodes)
-        if n not in instances:
-            variant = problem if n == problem.settings.nodes else with_nodes(problem, n)
-            instances[n] = _instance(variant, budget, report)
-        return instances[n]
+    def instance_for(st) -> _Instance:
+        """The solver for a stage: its time grid, and only the rows it bounds."""
+        n = int(st.nodes or problem.settings.nodes)
+        if n not in variants:
+            variants[n] = problem if n == problem.settings.nodes else with_nodes(problem, n)
+        rows = StrideNLP.bounded_rows(variants[n], st.constraints, st.torque_limit_scale)
+        key = (n, rows.tobytes())
+        if key not in instances:
+            instances[key] = _instance(variants[n], budget, report, rows)
+        return instances[key]
 
-    inst = instance_for(None)
+    if not problem.settings.stages:
+        raise ValueError("the solver settings list no stages")
+    inst = instance_for(problem.settings.stages[0])
     setup_s = time.perf_counter() - t_setup
     # The time limit counts the solve, as before per-grid set-ups existed: building the first problem's
     # derivatives is set-up (reported as setup_s); later grids' set-ups count toward the limit.
@@ -158,7 +165,7 @@ def solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
 
     x = problem.x0.copy()
     lam_x = np.zeros_like(x)
-    lam_g = np.zeros(inst.ng)
+    lam_g_full = np.zeros(0)
     previous: _Instance | None = None
     stages: list[SolveStage] = []
     stage_x: list[np.ndarray] = []
@@ -170,7 +177,7 @@ def solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
             break
         state["stage"] = st.name
         t_inst = time.perf_counter()
-        inst = instance_for(st.nodes)
+        inst = instance_for(st)
         setup_s += time.perf_counter() - t_inst
         cb = inst.callback
         cb.iteration = 0
@@ -179,14 +186,16 @@ def solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
         cb.lbg, cb.ubg = lbg_s, ubg_s
         args = dict(x0=x, p=[st.tracking, st.effort], lbx=problem.lbx, ubx=problem.ubx, lbg=lbg_s, ubg=ubg_s)
         run = inst.cold
-        if previous is inst:  # same rows: the previous multipliers are this problem's
-            args.update(lam_x0=lam_x, lam_g0=lam_g)
+        if previous is not None and previous.problem is inst.problem:
+            # same time grid: the previous multipliers belong to the same rows (0 for rows it did not bound)
+            args.update(lam_x0=lam_x, lam_g0=lam_g_full[inst.nlp.kept])
             run = inst.warm
         previous = inst
         sol = run(**args)
         stats = run.stats()
         x = np.array(sol["x"]).ravel()
-        lam_x, lam_g = np.array(sol["lam_x"]).ravel(), np.array(sol["lam_g"]).ravel()
+        lam_x = np.array(sol["lam_x"]).ravel()
+        lam_g_full = inst.nlp.full_multipliers(np.array(sol["lam_g"]).ravel())
         stage_x.append(x.copy())
         gval = np.array(sol["g"]).ravel()
         viol = float(np.max(np.concatenate([[0.0], lbg_s - gval, gval - ubg_s])))

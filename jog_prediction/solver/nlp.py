@@ -123,9 +123,17 @@ class _Group:
 
 
 class StrideNLP:
-    """f, g and their derivatives for one StrideProblem."""
+    """f, g and their derivatives for one StrideProblem.
 
-    def __init__(self, problem: StrideProblem, threads: int = 2):
+    ``rows`` (indices into the full constraint vector: every group's node rows, then the continuity rows)
+    selects the rows IPOPT sees. A stage passes the rows it bounds: a row with no bounds constrains nothing,
+    but it would still be a row of every KKT factorisation (the free torque rows of the first stages were
+    half of the linear algebra's work). The node functions still compute every row; only the selection
+    travels.
+    """
+
+    def __init__(self, problem: StrideProblem, threads: int = 2, rows: np.ndarray | None = None):
+        selected = rows
         self.problem = problem
         n = problem.basis.n_ctrl
         self.n = n
@@ -153,13 +161,13 @@ class StrideNLP:
         Gc = ca.Function("gc", [X], [ca.jacobian(gc, X)])(np.zeros(self.nx))
         self.Gc = np.array(ca.densify(Gc))
         self.nc = self.Gc.shape[0]
-        self.ng = self.n_node_rows + self.nc
+        self.ng_full = self.n_node_rows + self.nc
 
         # Jacobian sparsity: every group's (node, control point, pattern entry) triplets, then continuity
         crr, ccc = np.nonzero(self.Gc)
         rows = [gr.rows.reshape(-1) for gr in self.groups] + [self.n_node_rows + crr]
         cols = [gr.cols.reshape(-1) for gr in self.groups] + [ccc]
-        self.jac_sp, jmap = ca.Sparsity.triplet(self.ng, self.nx, np.concatenate(rows).tolist(),
+        jac_sp_full, jmap = ca.Sparsity.triplet(self.ng_full, self.nx, np.concatenate(rows).tolist(),
                                                 np.concatenate(cols).tolist(), True)
         jmap = np.asarray(jmap)
         start = 0
@@ -171,6 +179,17 @@ class StrideNLP:
             start += size
         self._jc_target = jmap[start:]
         self._jc_vals = self.Gc[crr, ccc]
+        self._jnnz_full = jac_sp_full.nnz()
+        kept = np.arange(self.ng_full) if selected is None else np.asarray(selected, dtype=np.int64)
+        if kept.size and (np.any(np.diff(kept) <= 0) or kept[0] < 0 or kept[-1] >= self.ng_full):
+            raise ValueError("rows must be increasing indices into the constraint vector")
+        self.kept = kept
+        self.ng = int(kept.size)
+        self._all_rows = selected is None
+        self.jac_sp, jsel = jac_sp_full.sub(kept.tolist(), list(range(self.nx)))
+        self._jsel = np.asarray(jsel, dtype=np.int64)
+        for gr in self.groups:  # a group none of whose rows are selected needs no Jacobian
+            gr.any_kept = bool(np.any((kept >= gr.row_offset) & (kept < gr.row_offset + gr.R * gr.N)))
 
         # Hessian sparsity (upper triangle): coupled DOF pairs at control points sharing a node support,
         # plus the tracking blocks (dense within each DOF)
@@ -257,7 +276,18 @@ class StrideNLP:
     def g_value(self, x) -> np.ndarray:
         x = np.asarray(x, dtype=float).ravel()
         parts = [self._call(gr.f_val, self.node_states(x, gr), gr.params)[0] for gr in self.groups]
-        return np.concatenate(parts + [self.Gc @ x])
+        return self._select(np.concatenate(parts + [self.Gc @ x]))
+
+    def _select(self, g_full: np.ndarray) -> np.ndarray:
+        return g_full if self._all_rows else g_full[self.kept]
+
+    def full_multipliers(self, lam_g: np.ndarray) -> np.ndarray:
+        """Multipliers of the selected rows placed in the full constraint vector (0 elsewhere)."""
+        if self._all_rows:
+            return np.asarray(lam_g, dtype=float).ravel()
+        out = np.zeros(self.ng_full)
+        out[self.kept] = np.asarray(lam_g, dtype=float).ravel()
+        return out
 
     def grad_f(self, x, p, out_f, out_grad):
         w1, w2 = float(p[0]), float(p[1])
@@ -276,9 +306,12 @@ class StrideNLP:
         out_grad[:] = grad
 
     def jac_g(self, x, p, out_g, out_jac):
-        nz = np.zeros(self.jac_sp.nnz())
+        nz = np.zeros(self._jnnz_full)
         parts = []
         for gr in self.groups:
+            if not gr.any_kept:
+                parts.append(np.zeros(gr.R * gr.N))
+                continue
             Z = self.node_states(x, gr)
             G, _ = self._call(gr.f_val, Z, gr.params)
             J, _ = self._call(gr.f_jac, Z, gr.params)
@@ -287,18 +320,20 @@ class StrideNLP:
             nz += np.bincount(gr.jtarget, weights=contrib.reshape(-1), minlength=nz.size)
             parts.append(G)
         nz[self._jc_target] += self._jc_vals
-        g = np.concatenate(parts + [self.Gc @ x])
-        out_g[:] = g
-        out_jac[:] = nz
+        out_g[:] = self._select(np.concatenate(parts + [self.Gc @ x]))
+        out_jac[:] = nz if self._all_rows else nz[self._jsel]
 
     def hess_lag(self, x, p, lam_f, lam_g, out_h):
         w1, w2 = float(p[0]), float(p[1])
         sf = float(lam_f[0])
         Hx = None
+        lam_g = self.full_multipliers(lam_g)
         nz = np.zeros(self.hess_sp.nnz())
         for gr in self.groups:
             lam = lam_g[gr.row_offset: gr.row_offset + gr.R * gr.N]  # node-major = (R, N) column-major
             sig = sf * w2 * gr.effort_weights
+            if not (np.any(lam) or np.any(sig)):
+                continue  # e.g. the dynamic rows in the kinematic stage: nothing of theirs in the Lagrangian
             (H,) = self._call(gr.f_hess, self.node_states(x, gr), gr.params, lam.reshape(gr.N, gr.R).T,
                               sig[None, :])
             if gr.hess_dense:
@@ -353,9 +388,26 @@ class StrideNLP:
         E = ca.mtimes(Bt, P) - ca.DM(self.problem.tracking_reference)
         f1 = ca.sum1(ca.mtimes(ca.DM(self.problem.tracking_weights).T, mask * E**2).T)
         g = ca.vertcat(*gs, ca.mtimes(ca.DM(self.Gc), X))
+        if not self._all_rows:
+            g = g[self.kept.tolist()]
         return X, w, w[0] * f1 + w[1] * f2, g
 
     def bounds(self, constraints: str = "all", torque_limit_scale: float = 1.0):
-        per_group = self.problem.stage_bounds(constraints, torque_limit_scale)
-        return (np.concatenate([lb.reshape(-1, order="F") for lb, _ in per_group] + [self.lbc]),
-                np.concatenate([ub.reshape(-1, order="F") for _, ub in per_group] + [self.ubc]))
+        lb, ub = self.full_bounds(self.problem, constraints, torque_limit_scale)
+        return lb[self.kept], ub[self.kept]
+
+    @staticmethod
+    def full_bounds(problem: StrideProblem, constraints: str = "all",
+                    torque_limit_scale: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+        """Bounds of the full constraint vector (node rows node-major per group, then continuity)."""
+        per_group = problem.stage_bounds(constraints, torque_limit_scale)
+        X = ca.MX.sym("x", problem.n_variables)
+        _, lbc, ubc = continuity_rows(problem, ca.reshape(X, problem.basis.n_ctrl, NDOF))
+        return (np.concatenate([lb.reshape(-1, order="F") for lb, _ in per_group] + [lbc]),
+                np.concatenate([ub.reshape(-1, order="F") for _, ub in per_group] + [ubc]))
+
+    @staticmethod
+    def bounded_rows(problem: StrideProblem, constraints: str = "all", torque_limit_scale: float = 1.0) -> np.ndarray:
+        """Indices of the rows a stage bounds on at least one side."""
+        lb, ub = StrideNLP.full_bounds(problem, constraints, torque_limit_scale)
+        return np.flatnonzero(np.isfinite(lb) | np.isfinite(ub))
