@@ -72,7 +72,52 @@ def test_node_parameters_follow_the_gait_plan(small_problem):
         assert np.min(np.abs(small_problem.node_times - t)) < 1e-6
 
 
-def test_hand_assembled_derivatives_equal_casadi_ad(small_problem):
+@pytest.fixture(scope="module")
+def mean_free_problem(small_problem):
+    """The small problem with the pelvis height tracked about its mean (its shape, not its level)."""
+    import dataclasses
+
+    weights = dict(small_problem.settings.tracking_dof_weights)
+    weights["GT3"] = 1000.0
+    settings = dataclasses.replace(small_problem.settings, tracking_dof_weights=tuple(weights.items()),
+                                   tracking_mean_free_dofs=("GT3",))
+    return dataclasses.replace(small_problem, settings=settings)
+
+
+def test_a_mean_free_dof_tracks_its_shape_not_its_level(small_problem, mean_free_problem):
+    from jog_prediction.model.joints import DOF_INDEX
+
+    i = DOF_INDEX["GT3"]
+    n = small_problem.basis.n_ctrl
+    x = small_problem.x0.copy()
+    shifted = x.copy()
+    shifted[i * n:(i + 1) * n] += 0.05  # a B-spline's basis sums to 1: every q(t) of GT3 rises by 5 cm
+    wobble = x.copy()
+    wobble[i * n:(i + 1) * n] += 0.05 * np.sin(np.arange(n))  # a change of shape
+    free = StrideNLP(mean_free_problem)
+    f_x, f_shift, f_wobble = (free.objective_terms(v)[0] for v in (x, shifted, wobble))
+    assert f_shift == pytest.approx(f_x, rel=1e-9, abs=1e-12)
+    assert f_wobble > f_x + 1e-3
+    # with the level tracked, the same shift costs 1000 x (5 cm)^2 x T
+    levelled = dataclasses_replace_weights(small_problem, {"GT3": 1000.0})
+    nlp = StrideNLP(levelled)
+    T = small_problem.basis.duration_s
+    gain = nlp.objective_terms(shifted)[0] - nlp.objective_terms(x)[0]
+    assert gain > 0.5 * 1000.0 * 0.05**2 * T
+
+
+def dataclasses_replace_weights(problem, extra):
+    import dataclasses
+
+    weights = dict(problem.settings.tracking_dof_weights)
+    weights.update(extra)
+    return dataclasses.replace(problem, settings=dataclasses.replace(problem.settings,
+                                                                     tracking_dof_weights=tuple(weights.items())))
+
+
+@pytest.mark.parametrize("variant", ["small_problem", "mean_free_problem"])
+def test_hand_assembled_derivatives_equal_casadi_ad(variant, request):
+    small_problem = request.getfixturevalue(variant)
     nlp = StrideNLP(small_problem)
     X, w, f, g = nlp.expressions()
     rng = np.random.default_rng(1)

@@ -42,6 +42,8 @@ class FormulationSettings:
     transfer_refinement_s: tuple[float, ...] = (0.002, 0.005, 0.01, 0.02)
     reference_keep_surge: bool = True
     tracking_dof_weights: tuple[tuple[str, float], ...] = ()  # (DOF name, weight); the others weigh 1
+    # DOFs whose tracking error has its (quadrature-weighted) mean removed: their shape is tracked, not their level
+    tracking_mean_free_dofs: tuple[str, ...] = ()
     stages: tuple[StageSettings, ...] = (StageSettings("tracking", 1.0, 0.0), StageSettings("tracking+effort", 0.5, 0.5))
     ipopt: tuple[tuple[str, Any], ...] = ()
     ipopt_warm_start: tuple[tuple[str, Any], ...] = ()  # extra IPOPT options of the stages after the first
@@ -77,6 +79,14 @@ class FormulationSettings:
             if any(not float(v) >= 0.0 for v in raw.values()):
                 raise ValueError("config/solver.yaml: tracking_dof_weights must be >= 0")
             kwargs["tracking_dof_weights"] = tuple((k, float(v)) for k, v in raw.items())
+        if "tracking_mean_free_dofs" in kwargs:
+            from ..model.joints import DOF_INDEX
+
+            names = tuple(str(v) for v in (kwargs["tracking_mean_free_dofs"] or ()))
+            bad = sorted(set(names) - set(DOF_INDEX))
+            if bad:
+                raise ValueError(f"config/solver.yaml: tracking_mean_free_dofs names unknown DOFs {bad}")
+            kwargs["tracking_mean_free_dofs"] = names
         if "transfer_refinement_s" in kwargs:
             kwargs["transfer_refinement_s"] = tuple(float(v) for v in kwargs["transfer_refinement_s"])
         kwargs.update(ipopt=tuple(sorted(ipopt.items())), max_wall_time_s=wall,

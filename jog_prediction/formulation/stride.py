@@ -163,6 +163,27 @@ class StrideProblem:
         return w * self.tracked
 
     @property
+    def tracking_mean_free(self) -> np.ndarray:
+        """(55,) bool: the DOF's tracking error is taken about its mean over the stride (its shape is tracked)."""
+        out = np.zeros(NDOF, dtype=bool)
+        for name in self.settings.tracking_mean_free_dofs:
+            out[DOF_INDEX[name]] = True
+        return out
+
+    def tracking_weight_matrices(self) -> np.ndarray:
+        """(55, N, N) quadratic form of each DOF's tracking error e (N quadrature points): f1 = sum_i e_i' W_i e_i.
+
+        W_i = m_i diag(w) (eq. 2.3 with the DOF weight m_i); for a mean-free DOF the weighted mean of the error
+        is removed first: W_i = m_i (diag(w) - w w' / sum(w)).
+        """
+        w = self.tracking_weights
+        base = np.diag(w)
+        centred = base - np.outer(w, w) / float(np.sum(w))
+        m = self.tracking_dof_weights
+        free = self.tracking_mean_free
+        return np.stack([m[i] * (centred if free[i] else base) for i in range(NDOF)])
+
+    @property
     def node_times(self) -> np.ndarray:
         """The dynamic nodes (the kinematic grid contains them)."""
         return self.groups[0].times

@@ -146,14 +146,14 @@ class StrideNLP:
             offset += gr.R * gr.N
         self.n_node_rows = offset
 
-        # constant pieces: tracking objective f1 = sum_q w_q sum_i m_i (Bt P - ref)^2
+        # constant pieces: tracking objective f1 = sum_i e_i' W_i e_i, e_i = Bt P_i - ref_i (quadratic in x)
         Bt = problem.basis.matrices(problem.tracking_times)[0]
-        wq = problem.tracking_weights
-        m = problem.tracking_dof_weights  # 0 for the untracked DOFs
-        self.track_H_dof = 2.0 * (Bt.T * wq) @ Bt  # (n, n), times m_i for DOF i
-        self.track_lin = 2.0 * (Bt.T * wq) @ problem.tracking_reference  # (n, 55)
-        self.track_const = float(np.sum(wq[:, None] * problem.tracking_reference**2 * m[None, :]))
-        self.track_mask = m
+        Wt = problem.tracking_weight_matrices()  # (55, N, N)
+        ref = problem.tracking_reference  # (N, 55)
+        self.track_H = 2.0 * np.einsum("kn,ikl,lm->inm", Bt, Wt, Bt, optimize=True)  # (55, n, n)
+        self.track_lin = 2.0 * np.einsum("kn,ikl,li->ni", Bt, Wt, ref, optimize=True)  # (n, 55)
+        self.track_const = float(np.einsum("ki,ikl,li->", ref, Wt, ref, optimize=True))
+        self.track_mask = problem.tracking_dof_weights
 
         # continuity rows: linear in x
         X = ca.MX.sym("x", self.nx)
@@ -222,7 +222,7 @@ class StrideNLP:
         ti, tj, tl = np.meshgrid(np.flatnonzero(self.track_mask), np.arange(n), np.arange(n), indexing="ij")
         keep = tj <= tl
         self._ttarget = lookup[ti[keep] * n + tj[keep], ti[keep] * n + tl[keep]]
-        self._tvals = self.track_H_dof[tj[keep], tl[keep]] * self.track_mask[ti[keep]]
+        self._tvals = self.track_H[ti[keep], tj[keep], tl[keep]]
         assert np.all(self._ttarget >= 0)
         self._buffers = {}
 
@@ -252,10 +252,9 @@ class StrideNLP:
         return outs
 
     def _tracking(self, P: np.ndarray) -> tuple[float, np.ndarray]:
-        m = self.track_mask
-        HP = self.track_H_dof @ P  # (n, 55)
-        f1 = 0.5 * float(np.sum(P * HP * m[None, :])) - float(np.sum(P * self.track_lin * m[None, :])) + self.track_const
-        grad = (HP - self.track_lin) * m[None, :]
+        HP = np.einsum("inm,mi->ni", self.track_H, P)  # (n, 55)
+        f1 = 0.5 * float(np.sum(P * HP)) - float(np.sum(P * self.track_lin)) + self.track_const
+        grad = HP - self.track_lin
         return f1, grad.T.reshape(-1)
 
     @staticmethod
@@ -384,9 +383,11 @@ class StrideNLP:
             gs.append(ca.vec(G))
             f2 = f2 + ca.mtimes(eff, ca.DM(gr.effort_weights))
         Bt = ca.DM(self.problem.basis.matrices(self.problem.tracking_times)[0])
-        mask = ca.DM(np.tile(self.track_mask, (len(self.problem.tracking_times), 1)))
-        E = ca.mtimes(Bt, P) - ca.DM(self.problem.tracking_reference)
-        f1 = ca.sum1(ca.mtimes(ca.DM(self.problem.tracking_weights).T, mask * E**2).T)
+        E = ca.mtimes(Bt, P) - ca.DM(self.problem.tracking_reference)  # (N, 55)
+        Wt = self.problem.tracking_weight_matrices()
+        f1 = 0
+        for i in np.flatnonzero(self.track_mask):
+            f1 = f1 + ca.mtimes(E[:, int(i)].T, ca.mtimes(ca.DM(Wt[i]), E[:, int(i)]))
         g = ca.vertcat(*gs, ca.mtimes(ca.DM(self.Gc), X))
         if not self._all_rows:
             g = g[self.kept.tolist()]
