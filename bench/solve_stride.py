@@ -55,10 +55,11 @@ def main() -> None:
     build_s = time.perf_counter() - t0
     nlp = StrideNLP(problem)
     print(f"stride: L = {plan.step_length_m:.4f} m, T = {T:.4f} s, {len(problem.node_times)} nodes, "
-          f"{nlp.nx} variables, {nlp.ng} constraints, J_g nnz {nlp.jac_sp.nnz()}, Hessian nnz {nlp.hess_sp.nnz()}; "
-          f"problem built in {build_s:.2f} s")
+          f"{nlp.nx} variables ({nlp.n_ctrl_vars} control points + lifted ground wrenches), {nlp.ng} constraints "
+          f"(every row; each stage keeps the rows it bounds), J_g nnz {nlp.jac_sp.nnz()}, "
+          f"Hessian nnz {nlp.hess_sp.nnz()}; problem built in {build_s:.2f} s")
 
-    x, p = problem.x0, np.array([0.5, 0.5])
+    x, p = nlp.lift(problem.x0), np.array([0.5, 0.5])
     lam = np.random.default_rng(0).normal(size=nlp.ng)
     grad_f, jac_g, hess_lag = nlp.casadi_functions()
     print(f"one evaluation: g {_ms(lambda: nlp.g_value(x)):.1f} ms, grad_f {_ms(lambda: grad_f(x, p)):.1f} ms, "

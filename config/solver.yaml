@@ -20,10 +20,14 @@ formulation:
   # GT1 (x0 + v t: steady progression) and GT2 (the trial's lateral sway, mean removed): 1000 m^-2 (1 cm weighs
   # as 1.8 deg). Untracked, the first solves swung the pelvis +-13-27 cm sideways and sped it up and slowed it
   # down by +-40 % within each stance, which then needed hip moments of 400-600 N*m. GT3: the trial's height
-  # belongs to its own 1.89 m stride with flight; the footholds and the dynamics decide it (0). Pelvis
+  # belongs to its own 1.89 m stride with flight, so GT3 is tracked about its mean (tracking_mean_free_dofs): the
+  # shape of the pelvis's vertical excursion, lowest at mid-stance, which is what makes the gait a run and not a
+  # walk (the mean height is left to the footholds and the dynamics). Weight 1000 as GT1/GT2; untracked (0), the
+  # vertical GRF dipped to 0.24 BW between its two humps, tracked 0.43 BW (docs/formulation.md). Pelvis
   # orientation: 10 (assumption), so that the legs, not the pelvis, give way to the shorter step.
   reference_keep_surge: false
-  tracking_dof_weights: {GT1: 1000.0, GT2: 1000.0, GT3: 0.0, GR1: 10.0, GR2: 10.0, GR3: 10.0}
+  tracking_dof_weights: {GT1: 1000.0, GT2: 1000.0, GT3: 1000.0, GR1: 10.0, GR2: 10.0, GR3: 10.0}
+  tracking_mean_free_dofs: [GT3]
   # Ground contact (thesis eq. 2.11): equalities at every node over-determine a 9-point spline (solver notes),
   # so loaded contact points are held within narrow bands instead.
   flight_wrench_band_bw: 0.005  # |needed wrench| in flight nodes, fraction of body weight (jogging has none)

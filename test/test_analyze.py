@@ -408,3 +408,20 @@ def test_console_script_three_bags(bags, tmp_path):
     names = sorted(p.name for p in (tmp_path / "fig").iterdir())
     assert names == sorted([*FIGURE_NAMES, PER_KG_NAME, "slices_no_load.png", "slices_load_40lb.png",
                             "slices_tampered.png"])
+
+
+def test_vertical_force_peaks_counts_humps_of_a_stance_that_wraps_around():
+    from jog_prediction.analysis.metrics import vertical_force_peaks
+
+    t = np.linspace(0.0, 1.0, 200, endpoint=False)
+    stance = t < 0.5
+    one = np.where(stance, 2.0 * np.sin(np.pi * t / 0.5), 0.0)
+    peaks, dip = vertical_force_peaks(np.roll(one, 130))  # the stance wraps around the end of the series
+    assert len(peaks) == 1 and dip is None
+    assert np.roll(one, 130)[peaks[0]] == pytest.approx(2.0, abs=1e-3)
+    two = np.where(stance, 2.0 * np.sin(np.pi * t / 0.5) - 1.2 * np.sin(np.pi * t / 0.5) ** 8, 0.0)
+    peaks, dip = vertical_force_peaks(two)
+    assert len(peaks) == 2 and dip == pytest.approx(two[50], abs=1e-9)  # the low at mid-stance, 0.8 BW
+    # a ripple smaller than the prominence is not a second peak
+    ripple = one + np.where(stance, 0.03 * np.sin(2 * np.pi * t / 0.05), 0.0)
+    assert len(vertical_force_peaks(ripple)[0]) == 1

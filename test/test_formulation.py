@@ -121,7 +121,8 @@ def test_hand_assembled_derivatives_equal_casadi_ad(variant, request):
     nlp = StrideNLP(small_problem)
     X, w, f, g = nlp.expressions()
     rng = np.random.default_rng(1)
-    x = small_problem.x0 + 0.01 * rng.normal(size=small_problem.x0.size)
+    x = nlp.lift(small_problem.x0)
+    x = x + 0.01 * rng.normal(size=x.size) * np.maximum(1.0, np.abs(x))
     p = np.array([0.5, 0.5])
     lam_g = rng.normal(size=nlp.ng)
     lam_f = 0.7
@@ -159,7 +160,8 @@ def test_a_stage_sees_only_its_bounded_rows_with_the_same_derivatives(small_prob
     assert np.all(np.isinf(lb_full[dropped]) & np.isinf(ub_full[dropped]))
 
     rng = np.random.default_rng(4)
-    x = small_problem.x0 + 0.01 * rng.normal(size=small_problem.x0.size)
+    x = full.lift(small_problem.x0)
+    x = x + 0.01 * rng.normal(size=x.size)
     p = np.array([0.5, 0.5])
     lam = rng.normal(size=part.ng)
     lam_full = np.zeros(full.ng)
@@ -244,7 +246,7 @@ def test_a_loaded_foot_must_lie_flat_across_its_width(small_problem):
     model, data = prob.human.model, prob.human.model.createData()
     q = prob.human.standing_configuration().copy()
     q[DOF_INDEX["LeftAnkle_EversionInversion"]] = 0.3
-    g = np.array(kin.function(q, np.zeros_like(q), np.zeros_like(q), kin.params[:, 0])[0]).ravel()[sl]
+    g = np.array(kin.function(q, np.zeros_like(q), np.zeros_like(q), kin.params[:, 0], np.zeros(0))[0]).ravel()[sl]
     pin.framesForwardKinematics(model, data, q)
     for k, f in enumerate(("l_sole", "r_sole")):
         assert g[k] == pytest.approx(data.oMf[model.getFrameId(f)].rotation[2, 1], abs=1e-12)

@@ -89,6 +89,40 @@ def subject_mass_kg(motion: Any) -> float:
 
 
 # ---- one motion ---------------------------------------------------------------------------------------------
+PEAK_PROMINENCE_BW = 0.1  # a vertical-GRF maximum counts as a peak when it stands this far above its valleys
+
+
+def vertical_force_peaks(fz_bw: np.ndarray, prominence_bw: float = PEAK_PROMINENCE_BW) -> tuple[list[int], float | None]:
+    """Peaks of one foot's vertical GRF over a periodic motion, and the lowest force between the first and
+    last of them.
+
+    A sample is a peak when it is a local maximum standing at least ``prominence_bw`` above the lower of the
+    two valleys that separate it from higher samples on either side (the usual topographic prominence). The
+    series is read from the start of the foot's (first) stance, so a stance that wraps around t = 0 / T is
+    one interval. Returns (indices into ``fz_bw``, dip) with dip None for fewer than two peaks.
+    """
+    fz = np.asarray(fz_bw, dtype=float)
+    n = fz.size
+    unloaded = np.flatnonzero(fz <= LOADED_FZ_BW)
+    shift = int(unloaded[0]) if unloaded.size else 0
+    seq = np.roll(fz, -shift)
+    peaks = []
+    for i in range(1, n - 1):
+        if not (seq[i] > seq[i - 1] and seq[i] >= seq[i + 1]):
+            continue
+        left = i
+        while left > 0 and seq[left - 1] <= seq[i]:
+            left -= 1
+        right = i
+        while right < n - 1 and seq[right + 1] <= seq[i]:
+            right += 1
+        base = max(seq[left:i + 1].min(), seq[i:right + 1].min())
+        if seq[i] - base >= prominence_bw:
+            peaks.append(i)
+    dip = float(seq[peaks[0]:peaks[-1] + 1].min()) if len(peaks) > 1 else None
+    return [int((i + shift) % n) for i in peaks], dip
+
+
 def motion_metrics(motion: Motion) -> dict[str, Any]:
     """GRF peaks (BW), stance fractions, hip/knee/ankle flexion ranges (deg) and peak torques, solve figures.
 
@@ -112,6 +146,9 @@ def motion_metrics(motion: Motion) -> dict[str, Any]:
             "lateral_peak_abs_bw": np.abs(f[:, 1]).max(),
             "stance_fraction": float(np.mean(f[:, 2] > LOADED_FZ_BW)),
         }
+        peaks, dip = vertical_force_peaks(f[:, 2])
+        grf[side]["vertical_peaks"] = len(peaks)  # jogging: one per stance
+        grf[side]["vertical_dip_bw"] = dip
     out["grf"] = grf
 
     idx = {n: i for i, n in enumerate(motion.dof_names)}
@@ -171,6 +208,8 @@ TABLE_ROWS: tuple[tuple[str, str, str, str, str, float], ...] = (
       for s in SIDES
       for k, what, unit, fmt, scale in (
           ("vertical_peak_bw", "peak vertical GRF", "BW", ".3f", 1.0),
+          ("vertical_peaks", "vertical GRF peaks (prominence >= 0.1 BW)", "", "d", 1.0),
+          ("vertical_dip_bw", "vertical GRF low between first and last peak", "BW", ".3f", 1.0),
           ("fore_aft_min_bw", "peak braking GRF (min fore-aft)", "BW", ".3f", 1.0),
           ("fore_aft_max_bw", "peak propulsive GRF (max fore-aft)", "BW", ".3f", 1.0),
           ("lateral_peak_abs_bw", "peak |lateral GRF|", "BW", ".3f", 1.0),

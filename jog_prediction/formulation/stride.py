@@ -116,13 +116,18 @@ class NodeGroup:
     """
 
     name: str
-    function: ca.Function  # (q, v, a, p) -> (g, tau_normalised); tau_normalised is empty without effort
+    function: ca.Function  # (q, v, a, p, w) -> (g, tau_normalised); tau_normalised is empty without effort
     times: np.ndarray  # (n,)
     params: np.ndarray  # (N_NODE_PARAMS, n)
     rows: NodeRows
     lbg: np.ndarray  # (rows, n)
     ubg: np.ndarray
     effort_weights: np.ndarray  # (n,) quadrature weights of the effort integral (zeros: no effort term)
+
+    @property
+    def n_lift(self) -> int:
+        """Variables of the group's own per node (the dynamic group's ground wrench w: 6; kinematic: 0)."""
+        return int(self.function.size1_in(4))
 
     def bounds(self, blocks: Sequence[str] | None) -> tuple[np.ndarray, np.ndarray]:
         """Bounds with only ``blocks`` enforced (None: all)."""
@@ -204,6 +209,11 @@ class StrideProblem:
             unknown = set(chosen) - set(self.block_names())
             if unknown:
                 raise ValueError(f"stage constraints: unknown blocks {sorted(unknown)}; known: {self.block_names()}")
+        if chosen is not None:
+            # w only means the motion's ground wrench where its defining rows hold
+            dyn = {b for b, _ in self.groups[0].rows.blocks} - {"ground_wrench"}
+            if dyn & set(chosen):
+                chosen = tuple(chosen) + ("ground_wrench",)
         out = [g.bounds(chosen) for g in self.groups]
         if torque_limit_scale != 1.0:
             if not torque_limit_scale > 1.0:
@@ -262,8 +272,14 @@ def _node_functions(human: HumanModel, sym: SymbolicModel, torque: TorqueLimits,
     a = ca.SX.sym("a", NDOF)
     p = ca.SX.sym("p", N_NODE_PARAMS)
     tau0, kin, f = sym.rnea(q, v, a)
-    W = sym.root_wrench(kin, f)
+    W_needed = sym.root_wrench(kin, f)
     bw = human.body_weight_n
+    # The ground wrench is a variable of its own (w, in body weights) tied to the motion's by the six
+    # ground_wrench rows; everything downstream sees w. Written through W(q, q', q'') directly, every torque
+    # row of both legs depended on all 55 DOFs (the stance foot carries the whole body), and those dense rows
+    # were most of the KKT factorisation's work.
+    w = ca.SX.sym("w", 6)
+    W = bw * w
     WL, WR = split_ground_wrench(W, p, settings.double_support_fz_regularisation_bw * bw)
     fext = {}
     for side, Wf in (("left", WL), ("right", WR)):
@@ -292,6 +308,7 @@ def _node_functions(human: HumanModel, sym: SymbolicModel, torque: TorqueLimits,
     zmp_rows = ca.vertcat(ca.dot(e, m) - s_min * fz, s_max * fz - ca.dot(e, m),
                           half_w * fz - ca.dot(e_perp, m), half_w * fz + ca.dot(e_perp, m)) / bw
     dyn_rows = NodeRows((
+        ("ground_wrench", 6),
         ("torque_static", len(static_idx)),
         ("strength_upper", len(strength_idx)),
         ("strength_lower", len(strength_idx)),
@@ -300,10 +317,11 @@ def _node_functions(human: HumanModel, sym: SymbolicModel, torque: TorqueLimits,
         ("zmp", 4),
         ("flight_wrench", 6),
     ))
-    g = ca.vertcat(static_rows, strength_upper, strength_lower, fz / bw, friction / bw, zmp_rows, W / bw)
+    g = ca.vertcat(W_needed / bw - w, static_rows, strength_upper, strength_lower, fz / bw, friction / bw,
+                   zmp_rows, w)
     assert g.shape[0] == dyn_rows.size
     tau_n = ca.vertcat(*[tau[int(i)] for i in act]) / torque.abs_max
-    dyn_fn = ca.Function("stride_node", [q, v, a, p], [g, tau_n], ["q", "v", "a", "p"], ["g", "tau_n"])
+    dyn_fn = ca.Function("stride_node", [q, v, a, p, w], [g, tau_n], ["q", "v", "a", "p", "w"], ["g", "tau_n"])
 
     # the kinematic rows need positions and velocities only: a forward pass without accelerations
     kin_v = sym.forward(q, v)
@@ -327,9 +345,14 @@ def _node_functions(human: HumanModel, sym: SymbolicModel, torque: TorqueLimits,
         ("contact_roll", 2),
     ))
     gk = ca.vertcat(ca.vertcat(*heights), ca.vertcat(*vels), ca.vertcat(*xys), ca.vertcat(*rolls))
-    kin_fn = ca.Function("stride_kinematics", [q, v, a, p], [gk, ca.SX(0, 1)], ["q", "v", "a", "p"], ["g", "tau_n"])
-    sample_fn = ca.Function("stride_sample", [q, v, a, p], [tau, WL, WR, W], ["q", "v", "a", "p"],
+    no_lift = ca.SX.sym("w", 0)
+    kin_fn = ca.Function("stride_kinematics", [q, v, a, p, no_lift], [gk, ca.SX(0, 1)], ["q", "v", "a", "p", "w"],
+                         ["g", "tau_n"])
+    # the published sample: the wrench the motion needs (at the nodes the ground_wrench rows make w equal it)
+    sample_fn = ca.Function("stride_sample", [q, v, a, p, w], [tau, WL, WR, W], ["q", "v", "a", "p", "w"],
                             ["tau", "W_left", "W_right", "W"])
+    sample_fn = ca.Function("stride_sample", [q, v, a, p], sample_fn(q, v, a, p, W_needed / bw),
+                            ["q", "v", "a", "p"], ["tau", "W_left", "W_right", "W"])
     return dyn_rows, dyn_fn, kin_rows, kin_fn, sample_fn
 
 
@@ -337,6 +360,7 @@ def _dynamic_bounds(rows: NodeRows, plan: GaitPlan, t: float,
                     settings: FormulationSettings) -> tuple[np.ndarray, np.ndarray]:
     lb = np.full(rows.size, -np.inf)
     ub = np.full(rows.size, np.inf)
+    lb[rows.slice("ground_wrench")], ub[rows.slice("ground_wrench")] = 0.0, 0.0
     m = settings.torque_margin  # the rows hold at the nodes; the margin keeps the limits between them
     lb[rows.slice("torque_static")], ub[rows.slice("torque_static")] = -1.0 + m, 1.0 - m
     ub[rows.slice("strength_upper")] = -m

@@ -184,18 +184,24 @@ def solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
         t0 = time.perf_counter()
         lbg_s, ubg_s = inst.nlp.bounds(st.constraints, st.torque_limit_scale)
         cb.lbg, cb.ubg = lbg_s, ubg_s
-        args = dict(x0=x, p=[st.tracking, st.effort], lbx=problem.lbx, ubx=problem.ubx, lbg=lbg_s, ubg=ubg_s)
+        nlp = inst.nlp
+        x_full = nlp.lift(x)  # the lifted ground wrenches start where the motion puts them
+        lbx, ubx = nlp.variable_bounds(problem.lbx, problem.ubx, x_full)
+        args = dict(x0=x_full, p=[st.tracking, st.effort], lbx=lbx, ubx=ubx, lbg=lbg_s, ubg=ubg_s)
         run = inst.cold
         if previous is not None and previous.problem is inst.problem:
-            # same time grid: the previous multipliers belong to the same rows (0 for rows it did not bound)
-            args.update(lam_x0=lam_x, lam_g0=lam_g_full[inst.nlp.kept])
+            # same time grid: the previous multipliers belong to the same rows (0 for rows it did not bound);
+            # the lifted variables' bound multipliers are dropped (held fixed before, free now, or free both)
+            lam_x[nlp.n_ctrl_vars:] = 0.0
+            args.update(lam_x0=lam_x, lam_g0=lam_g_full[nlp.kept])
             run = inst.warm
         previous = inst
         sol = run(**args)
         stats = run.stats()
-        x = np.array(sol["x"]).ravel()
+        x_full = np.array(sol["x"]).ravel()
+        x = x_full[:nlp.n_ctrl_vars].copy()
         lam_x = np.array(sol["lam_x"]).ravel()
-        lam_g_full = inst.nlp.full_multipliers(np.array(sol["lam_g"]).ravel())
+        lam_g_full = nlp.full_multipliers(np.array(sol["lam_g"]).ravel())
         stage_x.append(x.copy())
         gval = np.array(sol["g"]).ravel()
         viol = float(np.max(np.concatenate([[0.0], lbg_s - gval, gval - ubg_s])))
@@ -212,7 +218,7 @@ def solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
             message = f"stage {st.name}: IPOPT {status} after {stats.get('iter_count', 0)} iterations " \
                       f"(constraint violation {viol:.3g})"
             break
-    f1, f2 = inst.nlp.objective_terms(x)
+    f1, f2 = inst.nlp.objective_terms(inst.nlp.lift(x))
     success = len(stages) == len(problem.settings.stages) and all(s.success for s in stages)
     summary = SolveSummary(
         task_id="",
@@ -225,7 +231,7 @@ def solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
         stages=tuple(stages),
         n_variables=int(problem.n_variables),
         n_constraints=inst.ng,
-        extra={"setup_s": setup_s, "nodes": int(len(inst.problem.node_times))},
+        extra={"setup_s": setup_s, "nodes": int(len(inst.problem.node_times)), "nlp_variables": int(inst.nlp.nx)},
     )
     return StrideSolution(x, summary, tuple(stage_x))
 

@@ -1,12 +1,17 @@
 """The stride NLP for IPOPT with derivatives assembled by the chain rule through the spline basis.
 
 Every node constraint g_k depends on the control points only through z_k = (q, q', q'') at the node, which is
-a constant linear map of them: z_k = M_k x. So dg_k/dx = J_k(z_k) M_k and the Hessian of the Lagrangian is
-sum_k M_k^T H_k(z_k) M_k, with J_k and H_k the derivatives of ONE small SX function of 165 inputs, evaluated
-for all nodes in one mapped call on both cores. This is what design/solver-notes.md measured as the fastest
-exact-Hessian variant (one graph over all 495 variables took 3x longer per solve and 48 s to set up).
+a constant linear map of them: z_k = M_k x, and (dynamic nodes) on the node's own lifted ground wrench w_k.
+So dg_k/dx = J_k(z_k, w_k) [M_k, I] and the Hessian of the Lagrangian is assembled from the node Hessians
+H_k the same way, with J_k and H_k the derivatives of ONE small SX function, evaluated for all nodes in one
+mapped call on both cores. This is what design/solver-notes.md measured as the fastest exact-Hessian variant
+(one graph over all 495 variables took 3x longer per solve and 48 s to set up).
 M_k is sparse twice over: DOF i of z only sees DOF i's control points, and a cubic B-spline has only 4 nonzero
-basis functions at any time, so each node touches 4 of the 9 control points of each DOF.
+basis functions at any time, so each node touches 4 of the control points of each DOF.
+
+Why w is a variable: the wrench the motion needs depends on all 55 DOFs, and through the stance foot's
+wrench so did every torque row of both legs. With w, only its six defining rows are that dense; a torque row
+sees its joint's chain and w. The factorisation's work goes with the sum of the rows' squared widths.
 
 The objective is w1 f1 + w2 f2: f1 (tracking) is quadratic in x with a constant Hessian; f2 (effort) is a sum
 of node terms handled like the constraints. (w1, w2) are the NLP parameters, so one solver serves both stages.
@@ -69,9 +74,13 @@ class _NumpyFunction(ca.Callback):
 
 
 class _Group:
-    """One node group's mapped SX functions and the index maps that place its derivatives in the NLP's."""
+    """One node group's mapped SX functions and the index maps that place its derivatives in the NLP's.
 
-    def __init__(self, group, basis, n: int, row_offset: int, threads: int):
+    A node's inputs are z = (q, q', q'') (a linear map of the control points) and, for the dynamic group, its
+    own lifted variables w (the ground wrench, 6 per node, columns ``col_offset + 6 k ...`` of x).
+    """
+
+    def __init__(self, group, basis, n: int, row_offset: int, col_offset: int, threads: int):
         self.group = group
         self.N = N = len(group.times)
         self.params = group.params
@@ -87,43 +96,68 @@ class _Group:
         self.first = first
         self.Bsup = np.stack([B[:, k, first[k]:first[k] + 4] for k in range(N)], axis=1)  # (3, N, 4)
 
+        self.nw = nw = group.n_lift
+        self.col_offset = col_offset
         z = ca.SX.sym("z", NZ)
+        w = ca.SX.sym("w", nw)
         p = ca.SX.sym("p", group.params.shape[0])
-        g, tau_n = group.function(z[:NDOF], z[NDOF:2 * NDOF], z[2 * NDOF:], p)
+        g, tau_n = group.function(z[:NDOF], z[NDOF:2 * NDOF], z[2 * NDOF:], p, w)
         self.R = R = g.shape[0]
         lam = ca.SX.sym("lam", R)
         sig = ca.SX.sym("sig")
         effort = ca.sumsqr(tau_n)
-        jac = ca.jacobian(g, z)
-        hess, _ = ca.hessian(ca.dot(lam, g) + sig * effort, z)
+        zw = ca.vertcat(z, w)
+        jac = ca.jacobian(g, zw)
+        hess, _ = ca.hessian(ca.dot(lam, g) + sig * effort, zw)
+        if nw:
+            hess = ca.densify(hess)  # the lifted blocks are contracted densely (see hess_lag)
+        ins = [z, w, p] if nw else [z, p]
         name = group.name
-        self.f_val = ca.Function(f"{name}_val", [z, p], [g, effort]).map(N, "thread", threads)
-        self.f_jac = ca.Function(f"{name}_jac", [z, p], [jac, ca.gradient(effort, z)]).map(N, "thread", threads)
-        self.f_hess = ca.Function(f"{name}_hess", [z, p, lam, sig], [hess]).map(N, "thread", threads)
+        self.f_val = ca.Function(f"{name}_val", ins, [g, effort]).map(N, "thread", threads)
+        self.f_jac = ca.Function(f"{name}_jac", ins, [jac, ca.gradient(effort, zw)]).map(N, "thread", threads)
+        self.f_hess = ca.Function(f"{name}_hess", ins + [lam, sig], [hess]).map(N, "thread", threads)
         self.jac_sp_node = jac.sparsity()
         self.hess_sp_node = hess.sparsity()
-        self.hess_dense = self.hess_sp_node.nnz() == NZ * NZ
+        nzw = NZ + nw
+        self.hess_dense = self.hess_sp_node.nnz() == nzw * nzw
+        assert self.hess_dense or nw == 0, "a group with lifted variables needs a dense node Hessian"
         self.row_offset = row_offset
+        self.lift_rows = group.rows.slice("ground_wrench") if nw else None
 
         # structural pattern: rows of node k see the DOF columns of the node Jacobian (any of q, q', q'')
-        jac_dense = np.array(ca.DM(self.jac_sp_node, 1.0).full()) != 0.0  # (R, 165)
-        self.dof_pattern = jac_dense.reshape(R, 3, NDOF).any(axis=1)  # (R, 55)
+        jac_dense = np.array(ca.DM(self.jac_sp_node, 1.0).full()) != 0.0  # (R, 165 + nw)
+        self.dof_pattern = jac_dense[:, :NZ].reshape(R, 3, NDOF).any(axis=1)  # (R, 55)
         rr, ii = np.nonzero(self.dof_pattern)
         self.rows = (row_offset + np.arange(N)[:, None, None] * R + np.zeros((1, 4, 1), dtype=int) + rr[None, None, :])
         self.cols = (ii[None, None, :] * n + first[:, None, None] + np.arange(4)[None, :, None])
         self.L = len(rr)
         er, ec = (np.asarray(v) for v in self.jac_sp_node.get_triplet())
-        self.je_d, je_i = ec // NDOF, ec % NDOF
+        zpart = ec < NZ
+        self.jz_idx, self.jw_idx = np.flatnonzero(zpart), np.flatnonzero(~zpart)
+        self.je_d, je_i = ec[zpart] // NDOF, ec[zpart] % NDOF
         lidx = -np.ones((R, NDOF), dtype=int)
         lidx[rr, ii] = np.arange(len(rr))
-        self.je_l = lidx[er, je_i]  # pattern index of each node-Jacobian nonzero
+        self.je_l = lidx[er[zpart], je_i]  # pattern index of each z-part node-Jacobian nonzero
+        # the w part: each nonzero of a node's Jacobian is one entry of the NLP's
+        self.wrows = row_offset + np.arange(N)[:, None] * R + er[~zpart][None, :]  # (N, nnz_w)
+        self.wcols = col_offset + np.arange(N)[:, None] * nw + (ec[~zpart] - NZ)[None, :]
 
         hd = np.array(ca.DM(self.hess_sp_node, 1.0).full()) != 0.0
-        self.dof_pairs = hd.reshape(3, NDOF, 3, NDOF).any(axis=(0, 2))  # (55, 55)
+        self.dof_pairs = hd[:NZ, :NZ].reshape(3, NDOF, 3, NDOF).any(axis=(0, 2))  # (55, 55)
+
+    def inputs(self, Z: np.ndarray, x: np.ndarray) -> list[np.ndarray]:
+        """The mapped functions' leading inputs: node states and, if lifted, this group's w (nw, N)."""
+        if not self.nw:
+            return [Z, self.params]
+        Wk = np.asarray(x[self.col_offset:self.col_offset + self.N * self.nw]).reshape(self.N, self.nw).T
+        return [Z, Wk, self.params]
 
 
 class StrideNLP:
     """f, g and their derivatives for one StrideProblem.
+
+    Variables x = (control points, each DOF's contiguous: n_ctrl x 55; then the dynamic nodes' ground
+    wrenches w, 6 per node, in body weights). ``lift`` makes the second part from the first.
 
     ``rows`` (indices into the full constraint vector: every group's node rows, then the continuity rows)
     selects the rows IPOPT sees. A stage passes the rows it bounds: a row with no bounds constrains nothing,
@@ -137,14 +171,17 @@ class StrideNLP:
         self.problem = problem
         n = problem.basis.n_ctrl
         self.n = n
-        self.nx = n * NDOF
+        self.n_ctrl_vars = n * NDOF
         self.groups: list[_Group] = []
         offset = 0
+        col = self.n_ctrl_vars
         for grp in problem.groups:
-            gr = _Group(grp, problem.basis, n, offset, threads)
+            gr = _Group(grp, problem.basis, n, offset, col, threads)
             self.groups.append(gr)
             offset += gr.R * gr.N
+            col += gr.N * gr.nw
         self.n_node_rows = offset
+        self.nx = col
 
         # constant pieces: tracking objective f1 = sum_i e_i' W_i e_i, e_i = Bt P_i - ref_i (quadratic in x)
         Bt = problem.basis.matrices(problem.tracking_times)[0]
@@ -155,18 +192,23 @@ class StrideNLP:
         self.track_const = float(np.einsum("ki,ikl,li->", ref, Wt, ref, optimize=True))
         self.track_mask = problem.tracking_dof_weights
 
-        # continuity rows: linear in x
-        X = ca.MX.sym("x", self.nx)
+        # continuity rows: linear in the control points
+        X = ca.MX.sym("x", self.n_ctrl_vars)
         gc, self.lbc, self.ubc = continuity_rows(problem, ca.reshape(X, n, NDOF))
-        Gc = ca.Function("gc", [X], [ca.jacobian(gc, X)])(np.zeros(self.nx))
+        Gc = ca.Function("gc", [X], [ca.jacobian(gc, X)])(np.zeros(self.n_ctrl_vars))
         self.Gc = np.array(ca.densify(Gc))
         self.nc = self.Gc.shape[0]
         self.ng_full = self.n_node_rows + self.nc
 
-        # Jacobian sparsity: every group's (node, control point, pattern entry) triplets, then continuity
+        # Jacobian sparsity: every group's (node, control point, pattern entry) triplets and its w entries,
+        # then continuity
         crr, ccc = np.nonzero(self.Gc)
-        rows = [gr.rows.reshape(-1) for gr in self.groups] + [self.n_node_rows + crr]
-        cols = [gr.cols.reshape(-1) for gr in self.groups] + [ccc]
+        rows, cols = [], []
+        for gr in self.groups:
+            rows += [gr.rows.reshape(-1), gr.wrows.reshape(-1)]
+            cols += [gr.cols.reshape(-1), gr.wcols.reshape(-1)]
+        rows.append(self.n_node_rows + crr)
+        cols.append(ccc)
         jac_sp_full, jmap = ca.Sparsity.triplet(self.ng_full, self.nx, np.concatenate(rows).tolist(),
                                                 np.concatenate(cols).tolist(), True)
         jmap = np.asarray(jmap)
@@ -176,6 +218,9 @@ class StrideNLP:
             gmap = jmap[start:start + size].reshape(gr.N, 4, gr.L)
             # scatter target of node-Jacobian nonzero e of node k times basis jj: (N, nnz_e, 4)
             gr.jtarget = gmap[:, :, gr.je_l].transpose(0, 2, 1).reshape(-1)
+            start += size
+            size = gr.wrows.size
+            gr.wtarget = jmap[start:start + size]  # (N * nnz_w,), node-major like the node Jacobians
             start += size
         self._jc_target = jmap[start:]
         self._jc_vals = self.Gc[crr, ccc]
@@ -190,22 +235,46 @@ class StrideNLP:
         self._jsel = np.asarray(jsel, dtype=np.int64)
         for gr in self.groups:  # a group none of whose rows are selected needs no Jacobian
             gr.any_kept = bool(np.any((kept >= gr.row_offset) & (kept < gr.row_offset + gr.R * gr.N)))
+            # without its defining rows a lifted w means nothing: the solver holds it fixed
+            gr.lift_kept = gr.nw == 0 or bool(np.all(np.isin(
+                gr.row_offset + np.arange(gr.N)[:, None] * gr.R + np.arange(gr.R)[gr.lift_rows][None, :], kept)))
 
         # Hessian sparsity (upper triangle): coupled DOF pairs at control points sharing a node support,
-        # plus the tracking blocks (dense within each DOF)
+        # the tracking blocks (dense within each DOF), and each lifted node's (control points, w) and (w, w)
+        nP = self.n_ctrl_vars
         Hpat = np.zeros((NDOF, n, NDOF, n), dtype=bool)
         for gr in self.groups:
             for f0 in np.unique(gr.first):
                 Hpat[:, f0:f0 + 4, :, f0:f0 + 4] |= gr.dof_pairs[:, None, :, None]
         Hpat[np.arange(NDOF), :, np.arange(NDOF), :] = True
-        Hpat = Hpat.reshape(self.nx, self.nx)
-        hr, hc = np.nonzero(np.triu(Hpat | Hpat.T))
+        Hfull = np.zeros((self.nx, self.nx), dtype=bool)
+        Hfull[:nP, :nP] = Hpat.reshape(nP, nP)
+        for gr in self.groups:
+            if not gr.nw:
+                continue
+            cp = (np.arange(NDOF)[None, :, None] * n + gr.first[:, None, None] + np.arange(4)[None, None, :])
+            wc = gr.col_offset + np.arange(gr.N)[:, None] * gr.nw + np.arange(gr.nw)[None, :]  # (N, nw)
+            gr.zw_rows = np.broadcast_to(cp[:, :, :, None], (gr.N, NDOF, 4, gr.nw))
+            gr.zw_cols = np.broadcast_to(wc[:, None, None, :], (gr.N, NDOF, 4, gr.nw))
+            Hfull[gr.zw_rows.reshape(-1), gr.zw_cols.reshape(-1)] = True
+            a, b = np.triu_indices(gr.nw)
+            gr.ww_ab = (a, b)
+            gr.ww_rows, gr.ww_cols = wc[:, a], wc[:, b]
+            Hfull[gr.ww_rows.reshape(-1), gr.ww_cols.reshape(-1)] = True
+        hr, hc = np.nonzero(np.triu(Hfull | Hfull.T))
         self.hess_sp = ca.Sparsity.triplet(self.nx, self.nx, hr.tolist(), hc.tolist())
         hr, hc = self.hess_sp.get_triplet()
         self._hr, self._hc = np.asarray(hr), np.asarray(hc)
         lookup = -np.ones((self.nx, self.nx), dtype=np.int64)
         lookup[self._hr, self._hc] = np.arange(len(self._hr))
+        pp = (self._hr < nP) & (self._hc < nP)
+        self._hpp_idx = np.flatnonzero(pp)
+        self._hpp_flat = self._hr[pp] * nP + self._hc[pp]
         for gr in self.groups:
+            if gr.nw:
+                gr.zw_target = lookup[gr.zw_rows, gr.zw_cols]  # (N, 55, 4, nw): cp rows < w columns
+                gr.ww_target = lookup[gr.ww_rows, gr.ww_cols]
+                assert np.all(gr.zw_target >= 0) and np.all(gr.ww_target >= 0)
             if gr.hess_dense:
                 continue  # a dense node Hessian is contracted with einsum instead (cheaper than scattering)
             ha, hb = (np.asarray(v) for v in gr.hess_sp_node.get_triplet())
@@ -228,12 +297,35 @@ class StrideNLP:
 
     # ---- helpers --------------------------------------------------------------------------------------
     def control_points(self, x: np.ndarray) -> np.ndarray:
-        return np.asarray(x, dtype=float).reshape(NDOF, self.n).T  # (n, 55)
+        return np.asarray(x, dtype=float)[:self.n_ctrl_vars].reshape(NDOF, self.n).T  # (n, 55)
 
     def node_states(self, x: np.ndarray, gr: _Group) -> np.ndarray:
         P = self.control_points(x)
         Z = np.einsum("dkj,ji->dik", gr.B, P, optimize=True)  # (3, 55, N)
         return Z.reshape(NZ, gr.N)
+
+    def lift(self, x_ctrl: np.ndarray) -> np.ndarray:
+        """The full variable vector for control points ``x_ctrl``: each lifted w set to what the motion needs
+        (so the ground_wrench rows hold exactly)."""
+        x = np.concatenate([np.asarray(x_ctrl, dtype=float).ravel()[:self.n_ctrl_vars],
+                            np.zeros(self.nx - self.n_ctrl_vars)])
+        for gr in self.groups:
+            if gr.nw:
+                G, _ = self._call(gr.f_val, *gr.inputs(self.node_states(x, gr), x))
+                W = G.reshape(gr.N, gr.R)[:, gr.lift_rows]  # rows W(z)/bw - w at w = 0
+                x[gr.col_offset:gr.col_offset + gr.N * gr.nw] = W.reshape(-1)
+        return x
+
+    def variable_bounds(self, lbx_ctrl: np.ndarray, ubx_ctrl: np.ndarray, x: np.ndarray):
+        """Bounds of x: the control points' (joint limits), the lifted w free, or held at ``x``'s values in a
+        stage that does not bound the rows defining them."""
+        lb = np.concatenate([lbx_ctrl, np.full(self.nx - self.n_ctrl_vars, -np.inf)])
+        ub = np.concatenate([ubx_ctrl, np.full(self.nx - self.n_ctrl_vars, np.inf)])
+        for gr in self.groups:
+            if gr.nw and not gr.lift_kept:
+                sl = slice(gr.col_offset, gr.col_offset + gr.N * gr.nw)
+                lb[sl] = ub[sl] = x[sl]
+        return lb, ub
 
     def _call(self, f: ca.Function, *args: np.ndarray) -> list[np.ndarray]:
         """Evaluate a mapped node function through CasADi's zero-copy buffers (DM conversions of the
@@ -255,27 +347,33 @@ class StrideNLP:
         HP = np.einsum("inm,mi->ni", self.track_H, P)  # (n, 55)
         f1 = 0.5 * float(np.sum(P * HP)) - float(np.sum(P * self.track_lin)) + self.track_const
         grad = HP - self.track_lin
-        return f1, grad.T.reshape(-1)
+        return f1, np.concatenate([grad.T.reshape(-1), np.zeros(self.nx - self.n_ctrl_vars)])
 
     @staticmethod
     def _chain_vec(V: np.ndarray, gr: _Group) -> np.ndarray:
-        """sum_k M_k^T v_k for node vectors V (165, N) -> gradient in x."""
+        """sum_k M_k^T v_k for node vectors V (165, N) -> gradient in the control points."""
         G = np.einsum("dik,dkj->ij", V.reshape(3, NDOF, gr.N), gr.B, optimize=True)  # (55, n)
         return G.reshape(-1)
 
     # ---- the functions IPOPT calls --------------------------------------------------------------------
+    def _full(self, x: np.ndarray) -> np.ndarray:
+        x = np.asarray(x, dtype=float).ravel()
+        return self.lift(x) if x.size == self.n_ctrl_vars and self.nx > x.size else x
+
     def objective_terms(self, x: np.ndarray) -> tuple[float, float]:
+        """(f1, f2) at x: the full variable vector, or control points alone (their w lifted, see ``lift``)."""
+        x = self._full(x)
         f2 = 0.0
         for gr in self.groups:
-            _, eff = self._call(gr.f_val, self.node_states(x, gr), gr.params)
+            _, eff = self._call(gr.f_val, *gr.inputs(self.node_states(x, gr), x))
             f2 += float(eff @ gr.effort_weights)
         f1, _ = self._tracking(self.control_points(x))
         return f1, f2
 
     def g_value(self, x) -> np.ndarray:
-        x = np.asarray(x, dtype=float).ravel()
-        parts = [self._call(gr.f_val, self.node_states(x, gr), gr.params)[0] for gr in self.groups]
-        return self._select(np.concatenate(parts + [self.Gc @ x]))
+        x = self._full(x)
+        parts = [self._call(gr.f_val, *gr.inputs(self.node_states(x, gr), x))[0] for gr in self.groups]
+        return self._select(np.concatenate(parts + [self.Gc @ x[:self.n_ctrl_vars]]))
 
     def _select(self, g_full: np.ndarray) -> np.ndarray:
         return g_full if self._all_rows else g_full[self.kept]
@@ -296,11 +394,13 @@ class StrideNLP:
             for gr in self.groups:
                 if not np.any(gr.effort_weights):
                     continue
-                Z = self.node_states(x, gr)
-                _, eff = self._call(gr.f_val, Z, gr.params)
-                _, geff = self._call(gr.f_jac, Z, gr.params)
+                args = gr.inputs(self.node_states(x, gr), x)
+                _, eff = self._call(gr.f_val, *args)
+                _, geff = self._call(gr.f_jac, *args)
                 f += w2 * float(eff @ gr.effort_weights)
-                grad = grad + w2 * self._chain_vec(geff.reshape(gr.N, NZ).T * gr.effort_weights[None, :], gr)
+                geff = geff.reshape(gr.N, NZ + gr.nw) * gr.effort_weights[:, None]
+                grad[:self.n_ctrl_vars] += w2 * self._chain_vec(geff[:, :NZ].T, gr)
+                grad[gr.col_offset:gr.col_offset + gr.N * gr.nw] += w2 * geff[:, NZ:].reshape(-1)
         out_f[:] = f
         out_grad[:] = grad
 
@@ -311,15 +411,18 @@ class StrideNLP:
             if not gr.any_kept:
                 parts.append(np.zeros(gr.R * gr.N))
                 continue
-            Z = self.node_states(x, gr)
-            G, _ = self._call(gr.f_val, Z, gr.params)
-            J, _ = self._call(gr.f_jac, Z, gr.params)
-            Bd = gr.Bsup[gr.je_d].transpose(1, 0, 2)  # (N, nnz_e, 4)
-            contrib = J.reshape(gr.N, -1)[:, :, None] * Bd
+            args = gr.inputs(self.node_states(x, gr), x)
+            G, _ = self._call(gr.f_val, *args)
+            J, _ = self._call(gr.f_jac, *args)
+            J = J.reshape(gr.N, -1)
+            Bd = gr.Bsup[gr.je_d].transpose(1, 0, 2)  # (N, nnz_z, 4)
+            contrib = J[:, gr.jz_idx][:, :, None] * Bd
             nz += np.bincount(gr.jtarget, weights=contrib.reshape(-1), minlength=nz.size)
+            if gr.nw:
+                nz[gr.wtarget] += J[:, gr.jw_idx].reshape(-1)  # one NLP entry per node entry
             parts.append(G)
         nz[self._jc_target] += self._jc_vals
-        out_g[:] = self._select(np.concatenate(parts + [self.Gc @ x]))
+        out_g[:] = self._select(np.concatenate(parts + [self.Gc @ x[:self.n_ctrl_vars]]))
         out_jac[:] = nz if self._all_rows else nz[self._jsel]
 
     def hess_lag(self, x, p, lam_f, lam_g, out_h):
@@ -333,16 +436,24 @@ class StrideNLP:
             sig = sf * w2 * gr.effort_weights
             if not (np.any(lam) or np.any(sig)):
                 continue  # e.g. the dynamic rows in the kinematic stage: nothing of theirs in the Lagrangian
-            (H,) = self._call(gr.f_hess, self.node_states(x, gr), gr.params, lam.reshape(gr.N, gr.R).T,
+            (H,) = self._call(gr.f_hess, *gr.inputs(self.node_states(x, gr), x), lam.reshape(gr.N, gr.R).T,
                               sig[None, :])
             if gr.hess_dense:
-                Hd = H.reshape(gr.N, 3, NDOF, 3, NDOF)  # column-major (165, 165) per node, symmetric
+                m = NZ + gr.nw
+                Hn = H.reshape(gr.N, m, m)  # column-major per node, symmetric
+                Hd = Hn[:, :NZ, :NZ].reshape(gr.N, 3, NDOF, 3, NDOF)
                 blk = np.einsum("kdieb,dkj,ekl->kijbl", Hd, gr.Bsup, gr.Bsup, optimize=True)
                 if Hx is None:
                     Hx = np.zeros((NDOF, self.n, NDOF, self.n))
                 for k in range(gr.N):
                     f0 = gr.first[k]
                     Hx[:, f0:f0 + 4, :, f0:f0 + 4] += blk[k]
+                if gr.nw:
+                    Hzw = Hn[:, :NZ, NZ:].reshape(gr.N, 3, NDOF, gr.nw)
+                    zw = np.einsum("kdiw,dkj->kijw", Hzw, gr.Bsup, optimize=True)  # (N, 55, 4, nw)
+                    nz += np.bincount(gr.zw_target.reshape(-1), weights=zw.reshape(-1), minlength=nz.size)
+                    a, b = gr.ww_ab
+                    nz[gr.ww_target.reshape(-1)] += Hn[:, NZ:, NZ:][:, a, b].reshape(-1)
             else:
                 H = H.reshape(gr.N, -1)
                 da, db = gr.hd
@@ -351,7 +462,7 @@ class StrideNLP:
                 contrib = (H[:, :, None, None] * Ba[:, :, :, None] * Bb[:, :, None, :]).reshape(-1)
                 nz += np.bincount(gr.htarget, weights=contrib[gr.hkeep], minlength=nz.size)
         if Hx is not None:
-            nz += Hx.reshape(self.nx, self.nx)[self._hr, self._hc]
+            nz[self._hpp_idx] += Hx.reshape(-1)[self._hpp_flat]
         if w1 != 0.0:
             nz[self._ttarget] += sf * w1 * self._tvals
         out_h[:] = nz
@@ -374,12 +485,15 @@ class StrideNLP:
         """x, p, f, g as MX, for IPOPT's function evaluations (line search) through the same node maps."""
         X = ca.MX.sym("x", self.nx)
         w = ca.MX.sym("w", 2)
-        P = ca.reshape(X, self.n, NDOF)
+        P = ca.reshape(X[:self.n_ctrl_vars], self.n, NDOF)
         gs, f2 = [], 0
         for gr in self.groups:
             B0, B1, B2 = (ca.DM(gr.B[d]) for d in range(3))
             Zs = ca.vertcat(ca.mtimes(B0, P).T, ca.mtimes(B1, P).T, ca.mtimes(B2, P).T)
-            G, eff = gr.f_val(Zs, ca.DM(gr.params))
+            args = [Zs]
+            if gr.nw:
+                args.append(ca.reshape(X[gr.col_offset:gr.col_offset + gr.N * gr.nw], gr.nw, gr.N))
+            G, eff = gr.f_val(*args, ca.DM(gr.params))
             gs.append(ca.vec(G))
             f2 = f2 + ca.mtimes(eff, ca.DM(gr.effort_weights))
         Bt = ca.DM(self.problem.basis.matrices(self.problem.tracking_times)[0])
@@ -388,7 +502,7 @@ class StrideNLP:
         f1 = 0
         for i in np.flatnonzero(self.track_mask):
             f1 = f1 + ca.mtimes(E[:, int(i)].T, ca.mtimes(ca.DM(Wt[i]), E[:, int(i)]))
-        g = ca.vertcat(*gs, ca.mtimes(ca.DM(self.Gc), X))
+        g = ca.vertcat(*gs, ca.mtimes(ca.DM(self.Gc), X[:self.n_ctrl_vars]))
         if not self._all_rows:
             g = g[self.kept.tolist()]
         return X, w, w[0] * f1 + w[1] * f2, g
