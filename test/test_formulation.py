@@ -111,8 +111,8 @@ def dataclasses_replace_weights(problem, extra):
 
     weights = dict(problem.settings.tracking_dof_weights)
     weights.update(extra)
-    return dataclasses.replace(problem, settings=dataclasses.replace(problem.settings,
-                                                                     tracking_dof_weights=tuple(weights.items())))
+    return dataclasses.replace(problem, settings=dataclasses.replace(
+        problem.settings, tracking_dof_weights=tuple(weights.items()), tracking_mean_free_dofs=()))
 
 
 @pytest.mark.parametrize("variant", ["small_problem", "mean_free_problem"])
