@@ -24,6 +24,7 @@ from .model.builder import HumanModel, Loads, Subject, build_human_model
 from .motion import Motion, SolveSummary
 from .reference import load_reference_stride
 from .solver.ipopt import ProgressFn, sample_motion, solve_stride
+from .solver.solution_cache import SolutionCache
 
 SUPPORTED = {"formulation": ("stride",), "path": ("straight",)}
 
@@ -48,8 +49,17 @@ def _failure(task: JogTask, message: str, started: float, **extra) -> Prediction
     return Prediction(task=task, summary=summary, **extra)
 
 
-def predict(task: JogTask, progress: ProgressFn | None = None, sample_rate_hz: float | None = None) -> Prediction:
-    """Plan, solve, sample at ``sample_rate_hz`` (default config/solver.yaml) and audit those samples."""
+def predict(task: JogTask, progress: ProgressFn | None = None, sample_rate_hz: float | None = None,
+            cache: SolutionCache | None | bool = True) -> Prediction:
+    """Plan, solve, sample at ``sample_rate_hz`` (default config/solver.yaml) and audit those samples.
+
+    ``cache``: where earlier solutions are kept (True: the default place, ``solver/solution_cache.py``;
+    False/None: none). A task solved before starts its last stage from that solution; a solution that
+    passes the audit is stored."""
+    if cache is True:
+        cache = SolutionCache()
+    elif cache is False:
+        cache = None
     started = time.perf_counter()
     for field_name, allowed in SUPPORTED.items():
         value = getattr(task, field_name)
@@ -69,7 +79,8 @@ def predict(task: JogTask, progress: ProgressFn | None = None, sample_rate_hz: f
     settings = dataclasses.replace(settings, ipopt=tuple(sorted(ipopt.items())), max_wall_time_s=task.solver.max_time_s)
     T, v = plan.stride_time_s, plan.speed_mps
     problem = build_stride_problem(human, plan, plan_reference(reference, plan, settings), reference.tracked, settings)
-    solution = solve_stride(problem, progress, max_wall_time_s=task.solver.max_time_s)
+    warm = cache.load(problem) if cache is not None else None
+    solution = solve_stride(problem, progress, max_wall_time_s=task.solver.max_time_s, warm=warm)
     summary = dataclasses.replace(solution.summary, task_id=task.id,
                                   extra={**solution.summary.extra, "step_length_m": plan.step_length_m,
                                          "stride_time_s": plan.stride_time_s, "speed_mps": plan.speed_mps})
@@ -83,4 +94,9 @@ def predict(task: JogTask, progress: ProgressFn | None = None, sample_rate_hz: f
                                       message=f"IPOPT converged but the physics audit fails: {failed}")
         return Prediction(task=task, summary=summary, plan=plan, audit=report)
     motion = dataclasses.replace(motion, summary=summary)
+    if cache is not None and solution.final is not None:
+        try:
+            cache.store(problem, solution.final)
+        except OSError:
+            pass  # a read-only or full disk costs the next solve its head start, not this result
     return Prediction(task=task, summary=summary, motion=motion, plan=plan, audit=report)

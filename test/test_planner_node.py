@@ -30,6 +30,7 @@ import numpy as np
 import pytest
 
 from jog_msgs_py import topics as T
+from jog_msgs_py.task import thesis_task_path
 
 BIN = Path(sys.executable).parent
 REPO = Path(__file__).resolve().parents[1]
@@ -260,7 +261,7 @@ class Lines:
 class Graph:
     """A planner node and a client in one fresh ROS domain."""
 
-    def __init__(self, tmp_path: Path, *params: str) -> None:
+    def __init__(self, tmp_path: Path, *params: str, motion: bool = False) -> None:
         self.domain = random.randint(100, 200)
         self.env = _env(self.domain)
         self.bag_dir = tmp_path / "bags"
@@ -270,7 +271,8 @@ class Graph:
                                      env=self.env, cwd=tmp_path, stdout=self.node_log, stderr=subprocess.STDOUT)
         self.client = None
         try:
-            self.client = subprocess.Popen([sys.executable, "-c", CLIENT], env=self.env, cwd=REPO, text=True,
+            self.client = subprocess.Popen([sys.executable, "-c", CLIENT, *(["--motion"] if motion else [])],
+                                           env=self.env, cwd=REPO, text=True,
                                            stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                            stderr=subprocess.DEVNULL)
             self.lines = Lines(self.client)
@@ -387,9 +389,78 @@ def test_unimplemented_path_fails_with_not_implemented(graph_factory):
     assert _files(g.bag_dir) == []
 
 
+def test_the_thesis_task_succeeds_through_the_node_into_a_bag(solved, tmp_path):
+    """accepted -> progress -> succeeded through the node with a real IPOPT run, the motion received by a
+    subscriber in another process and the bag read back with rosbags. The task is the CLI's (the session's
+    solve in conftest.py), so the node finds that solution in the solution cache and runs only the last stage
+    from it; the bag is then audited with pinocchio like any other."""
+    import yaml
+    from rosbags.rosbag2 import Reader
+
+    from jog_prediction.analysis.audit import audit_motion
+    from jog_prediction.bag import read_motion
+
+    cli_summary, cli_motion, _, _ = solved
+    with open(thesis_task_path()) as fh:
+        task = yaml.safe_load(fh)
+    task["id"] = "node_thesis"
+    g = Graph(tmp_path, motion=True)
+    try:
+        g.task(task)
+        g.lines.event("accepted", "node_thesis", 10)
+        prog = g.lines.event("progress", "node_thesis", 120)["status"]
+        assert prog["stage"].endswith("(from a cached solution)"), prog
+        done = g.lines.event("succeeded", "node_thesis", 900)["status"]
+        n = len(cli_motion.time_s)
+        deadline = time.monotonic() + 20
+        while True:
+            g.lines.send(op="report")
+            rep = g.lines.expect(lambda x: "report" in x, 10, "report")
+            if rep["report"].get(T.JOINT_STATES.name, 0) >= n or time.monotonic() > deadline:
+                break
+            time.sleep(0.2)
+    finally:
+        g.close()
+    bag = g.bag_dir / "node_thesis"
+    assert done["bag_path"] == str(bag)
+    kinds = g.lines.events_of("node_thesis")
+    assert kinds[0] == "accepted" and kinds[-1] == "succeeded" and set(kinds[1:-1]) == {"progress"}
+    want = {T.ROBOT_DESCRIPTION.name: 1, T.TRAJECTORY.name: 1, T.RESULT.name: 1, T.JOINT_STATES.name: n,
+            T.GRF_LEFT.name: n, T.GRF_RIGHT.name: n, T.ZMP.name: n, T.SKELETON.name: n}
+    assert rep["report"] == want
+    result = json.loads(rep["result"][0])
+    assert result["success"] is True and result["id"] == "node_thesis" and result["bag_path"] == str(bag)
+    with Reader(bag) as reader:
+        counts = {c.topic: c.msgcount for c in reader.connections}
+        types = {c.topic: c.msgtype for c in reader.connections}
+    assert counts == {**want, T.STATUS.name: len(kinds)}
+    assert types == {t: T.topic(t).msg_type for t in counts}
+    # and with the mcap library and rclpy's own deserialisation
+    from mcap.reader import make_reader
+    from rclpy.serialization import deserialize_message
+
+    from jog_prediction.bag.writer import message_class
+
+    (mcap_file,) = bag.glob("*.mcap")
+    mcap_counts: dict[str, int] = {}
+    with open(mcap_file, "rb") as fh:
+        for schema, channel, message in make_reader(fh).iter_messages(log_time_order=True):
+            deserialize_message(message.data, message_class(schema.name))
+            mcap_counts[channel.topic] = mcap_counts.get(channel.topic, 0) + 1
+    assert mcap_counts == counts
+    # the node's motion is a solution of the same problem: it passes the audit and lies near the CLI's
+    rec = read_motion(bag)
+    report = audit_motion(rec, periodicity="stride")
+    assert report.passed, report.text()
+    assert np.abs(np.asarray(rec.q) - np.asarray(cli_motion.q)).max() < 0.05
+    assert result["objective_terms"]["tracking"] == pytest.approx(cli_summary["objective_terms"]["tracking"],
+                                                                  rel=0.05)
+    assert np.array_equal(np.array(rep["joint_states_stamps"]), result["start_stamp_ns"] + np.rint(
+        np.asarray(rec.time_s) * 1e9).astype(np.int64))
+
+
 def test_real_solve_reports_progress_and_the_time_limit(graph_factory):
-    """A real solve through predict(): accepted -> progress... -> failed with IPOPT's time-limit reason.
-    (When the stride solve converges, a succeeded run with its bag belongs here.)"""
+    """A real solve through predict(): accepted -> progress... -> failed with IPOPT's time-limit reason."""
     g = graph_factory()
     g.task({"id": "limited", "solver": {"max_time_s": 2}})  # the thesis-size problem
     g.lines.event("accepted", "limited", 10)
@@ -420,7 +491,7 @@ def test_cancel_running_and_queued_tasks(graph_factory):
     running = g.lines.event("cancelled", "long", 10)
     latency = running["t"] - sent["t"]
     print(f"cancel latency: running task {latency:.3f} s, queued task {queued_latency:.3f} s")
-    assert latency < 2.0, latency
+    assert latency < 1.0, latency  # the issue: a cancelled task answers within 1 s
     assert queued_latency < 1.0, queued_latency
     time.sleep(0.5)
     assert g.lines.events_of("waiting") == ["accepted", "cancelled"]  # never started

@@ -1,4 +1,5 @@
-"""The thesis's straight stride, solved once for the whole session, checked from its bag with pinocchio alone.
+"""The thesis's straight stride, solved once for the whole session (conftest.py), checked from its bag with
+pinocchio alone.
 
 One real IPOPT solve (`jog-predict solve config/tasks/straight_stride.yaml`, the README's main job) writes a
 bag; every check below reads that bag back (URDF, trajectory, wrenches) and recomputes the physics at every
@@ -8,8 +9,6 @@ tests here recompute the key ones again in a few lines each so that a bug in the
 """
 from __future__ import annotations
 
-import json
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -18,30 +17,13 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from jog_msgs_py.task import thesis_task_path
 from jog_prediction.analysis.audit import audit_motion, dof_permutation, load_urdf_model
-from jog_prediction.bag import read_motion
 
 REPO = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
 CONTACTS = {"left": ("l_heel", "l_midfoot", "l_toe"), "right": ("r_heel", "r_midfoot", "r_toe")}
 WRENCH_FRAME = {"left": "l_sole", "right": "r_sole"}
 ROOT = ("GT1", "GT2", "GT3", "GR1", "GR2", "GR3")
-
-
-@pytest.fixture(scope="session")
-def solved(tmp_path_factory):
-    """(the JSON summary printed last, the recorded motion, the bag directory, stderr) of one solve."""
-    out = tmp_path_factory.mktemp("solve")
-    proc = subprocess.run([str(BIN / "jog-predict"), "solve", str(thesis_task_path()), "--out", str(out)],
-                          capture_output=True, text=True, timeout=3600, cwd=out)
-    lines = proc.stdout.strip().splitlines()
-    assert lines, f"jog-predict printed nothing; stderr tail:\n{proc.stderr[-3000:]}"
-    summary = json.loads(lines[-1])
-    assert proc.returncode == 0 and summary["success"], (
-        f"the thesis task did not solve: {summary.get('message')}\nstderr tail:\n{proc.stderr[-3000:]}")
-    bag = out / "straight_stride"
-    return summary, read_motion(bag), bag, proc.stderr
 
 
 @pytest.fixture(scope="session")

@@ -24,6 +24,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="override a task field (dotted keys, e.g. loads.backpack_kg=18.14); repeatable")
     s.add_argument("--out", required=True, help="bag directory (the bag lands in OUT/<task id>/)")
     s.add_argument("--overwrite", action="store_true", help="replace an existing bag of the same id")
+    s.add_argument("--no-cache", action="store_true",
+                   help="solve from the reference even if this task was solved before (and store nothing)")
     return p
 
 
@@ -47,7 +49,13 @@ def main(argv: list[str] | None = None) -> int:
 
     print(f"jog-predict: solving {task.id} ({task.gait}, {task.formulation}, {task.path}, {task.speed_mps} m/s)",
           file=sys.stderr, flush=True)
-    result = predict(task, progress)
+    result = predict(task, progress, cache=not args.no_cache)
+    cached = result.summary.extra.get("cached_start", "none")
+    if cached == "used":
+        print("jog-predict: started from a cached solution of the same task (--no-cache solves from the reference)",
+              file=sys.stderr)
+    elif cached != "none":
+        print(f"jog-predict: the cached solution of this task did not converge: {cached}", file=sys.stderr)
     start_ns = time.time_ns()
     if not result.success:
         print(f"jog-predict: failed: {result.summary.message}", file=sys.stderr)

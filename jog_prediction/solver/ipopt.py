@@ -6,6 +6,7 @@ function, which may return True to stop the solve (cancel). Failures carry IPOPT
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 from typing import Callable
@@ -17,6 +18,7 @@ from ..formulation.stride import StrideProblem, node_parameters, with_nodes
 from ..model.joints import DOF_NAMES, NDOF
 from ..motion import Motion, SolveStage, SolveSummary
 from .nlp import StrideNLP
+from .solution_cache import WarmStart
 
 
 @dataclass(frozen=True)
@@ -80,6 +82,7 @@ class StrideSolution:
     x: np.ndarray
     summary: SolveSummary
     stage_x: tuple[np.ndarray, ...] = ()  # the solution after each stage that ran (warm starts, diagnosis)
+    final: WarmStart | None = None  # the last stage's primal-dual point, for a solution cache
 
 
 @dataclass
@@ -118,12 +121,18 @@ def _instance(problem: StrideProblem, budget: float, report, rows: np.ndarray | 
     return _Instance(problem, nlp, cb, cold, warm, int(g.shape[0]))
 
 
+FROM_CACHE = " (from a cached solution)"
+
+
 def solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
-                 max_wall_time_s: float | None = None) -> StrideSolution:
+                 max_wall_time_s: float | None = None, warm: WarmStart | None = None) -> StrideSolution:
     """Run the stages of ``problem.settings``, each warm-started from the one before.
 
     A stage with its own ``nodes`` runs on that time grid (the same control points): the first stages
     converge on a coarse grid, the last one holds the dynamic constraints densely between them.
+
+    ``warm``: the final primal-dual point of an earlier solve of the same problem (``solution_cache``): only
+    the last stage runs, from there; if it does not converge, the full staged solve follows.
     """
     t_setup = time.perf_counter()
     budget = float(max_wall_time_s or problem.settings.max_wall_time_s)
@@ -156,7 +165,14 @@ def solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
 
     if not problem.settings.stages:
         raise ValueError("the solver settings list no stages")
-    inst = instance_for(problem.settings.stages[0])
+    stage_list = tuple(problem.settings.stages)
+    start: WarmStart | None = None
+    if warm is not None:
+        last = instance_for(stage_list[-1])
+        if (warm.x.size, warm.lam_x.size, warm.lam_g.size) == (last.nlp.nx, last.nlp.nx, last.nlp.ng_full):
+            stage_list = (dataclasses.replace(stage_list[-1], name=stage_list[-1].name + FROM_CACHE),)
+            start = warm
+    inst = instance_for(stage_list[0])
     setup_s = time.perf_counter() - t_setup
     # The time limit counts the solve, as before per-grid set-ups existed: building the first problem's
     # derivatives is set-up (reported as setup_s); later grids' set-ups count toward the limit.
@@ -170,7 +186,7 @@ def solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
     stages: list[SolveStage] = []
     stage_x: list[np.ndarray] = []
     message = ""
-    for k, st in enumerate(problem.settings.stages):
+    for k, st in enumerate(stage_list):
         remaining = budget - (time.perf_counter() - t_start)
         if remaining <= 0:
             message = f"time limit of {budget:.0f} s reached before stage {st.name}"
@@ -185,11 +201,14 @@ def solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
         lbg_s, ubg_s = inst.nlp.bounds(st.constraints, st.torque_limit_scale)
         cb.lbg, cb.ubg = lbg_s, ubg_s
         nlp = inst.nlp
-        x_full = nlp.lift(x)  # the lifted ground wrenches start where the motion puts them
+        x_full = nlp.lift(x) if start is None else start.x  # the lifted ground wrenches where the motion puts them
         lbx, ubx = nlp.variable_bounds(problem.lbx, problem.ubx, x_full)
         args = dict(x0=x_full, p=[st.tracking, st.effort], lbx=lbx, ubx=ubx, lbg=lbg_s, ubg=ubg_s)
         run = inst.cold
-        if previous is not None and previous.problem is inst.problem:
+        if start is not None:
+            args.update(lam_x0=start.lam_x, lam_g0=start.lam_g[nlp.kept])
+            run = inst.warm
+        elif previous is not None and previous.problem is inst.problem:
             # same time grid: the previous multipliers belong to the same rows (0 for rows it did not bound);
             # the lifted variables' bound multipliers are dropped (held fixed before, free now, or free both)
             lam_x[nlp.n_ctrl_vars:] = 0.0
@@ -210,6 +229,15 @@ def solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
         stages.append(SolveStage(st.name, {"tracking": st.tracking, "effort": st.effort}, ok, status,
                                  int(stats.get("iter_count", 0)), time.perf_counter() - t0,
                                  float(sol["f"]), viol))
+        if not ok and start is not None and not (state.get("timed_out") or state.get("cancelled")):
+            # the cached start did not converge here: solve from the beginning in the time that is left
+            left = budget - (time.perf_counter() - t_start)
+            full = solve_stride(problem, progress, max_wall_time_s=max(left, 1e-3))
+            extra = {**full.summary.extra, "cached_start": f"failed ({status}); solved from the reference"}
+            return dataclasses.replace(full, summary=dataclasses.replace(
+                full.summary, stages=(stages[-1], *full.summary.stages), extra=extra,
+                iterations=full.summary.iterations + stages[-1].iterations,
+                wall_time_s=time.perf_counter() - t_setup))
         if not ok:
             if state.get("timed_out") or status == "Maximum_WallTime_Exceeded":
                 status = f"time limit of {budget:.0f} s reached ({status})"
@@ -219,7 +247,7 @@ def solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
                       f"(constraint violation {viol:.3g})"
             break
     f1, f2 = inst.nlp.objective_terms(inst.nlp.lift(x))
-    success = len(stages) == len(problem.settings.stages) and all(s.success for s in stages)
+    success = len(stages) == len(stage_list) and all(s.success for s in stages)
     summary = SolveSummary(
         task_id="",
         success=success,
@@ -231,9 +259,11 @@ def solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
         stages=tuple(stages),
         n_variables=int(problem.n_variables),
         n_constraints=inst.ng,
-        extra={"setup_s": setup_s, "nodes": int(len(inst.problem.node_times)), "nlp_variables": int(inst.nlp.nx)},
+        extra={"setup_s": setup_s, "nodes": int(len(inst.problem.node_times)), "nlp_variables": int(inst.nlp.nx),
+               "cached_start": "used" if start is not None else "none"},
     )
-    return StrideSolution(x, summary, tuple(stage_x))
+    final = WarmStart(x_full, lam_x, lam_g_full) if success else None
+    return StrideSolution(x, summary, tuple(stage_x), final)
 
 
 def sample_motion(problem: StrideProblem, x: np.ndarray, summary: SolveSummary, task_id: str,

@@ -1,0 +1,86 @@
+"""Earlier solutions as starting points: a task solved before starts its last stage from that solution.
+
+A solve's final primal-dual point (the full NLP variables, bound and row multipliers of the last stage) is
+stored on disk under a key that hashes everything the problem is made of: the model (URDF: subject and
+loads), the gait plan, the formulation settings (not the time limit), the tracking reference, the node
+functions' expression graphs and the initial guess. Another solve with the same key runs only the last stage
+(every constraint at its real limit) from there; IPOPT still runs and its result is still checked (the
+pipeline audits every solution). A start that does not converge falls back to the full staged solve.
+
+Where: ``$JOG_PREDICTION_CACHE/solutions`` (default ``~/.cache/jog_prediction/solutions``), one ``.npz`` per
+key, written to a temporary name and renamed (concurrent solves never read half a file).
+"""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..formulation.stride import StrideProblem
+
+FORMAT = 1  # bump when the stored arrays change meaning
+
+
+@dataclass(frozen=True)
+class WarmStart:
+    """A final stage's primal-dual point: x (control points, then the lifted ground wrenches), the bound
+    multipliers and the multipliers of the full constraint vector (rows the stage did not bound: 0)."""
+
+    x: np.ndarray
+    lam_x: np.ndarray
+    lam_g: np.ndarray
+
+
+def cache_root() -> Path:
+    root = os.environ.get("JOG_PREDICTION_CACHE") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "jog_prediction")
+    return Path(root) / "solutions"
+
+
+def problem_key(problem: StrideProblem) -> str:
+    """A hash of what makes the problem: equal keys, equal NLPs."""
+    h = hashlib.sha256()
+    settings = dataclasses.replace(problem.settings, max_wall_time_s=0.0)
+    for part in (f"format {FORMAT}", problem.human.to_urdf(), repr(problem.plan), repr(settings)):
+        h.update(part.encode())
+        h.update(b"\0")
+    for arr in (problem.tracking_reference, problem.tracking_times, problem.x0, problem.lbx, problem.ubx):
+        h.update(np.ascontiguousarray(arr, dtype=float).tobytes())
+    for group in problem.groups:
+        h.update(group.function.serialize().encode())
+    return h.hexdigest()[:32]
+
+
+class SolutionCache:
+    def __init__(self, root: str | os.PathLike[str] | None = None) -> None:
+        self.root = Path(root) if root is not None else cache_root()
+
+    def _path(self, problem: StrideProblem) -> Path:
+        return self.root / f"stride_{problem_key(problem)}.npz"
+
+    def load(self, problem: StrideProblem) -> WarmStart | None:
+        path = self._path(problem)
+        try:
+            with np.load(path) as data:
+                return WarmStart(np.array(data["x"]), np.array(data["lam_x"]), np.array(data["lam_g"]))
+        except (OSError, KeyError, ValueError):
+            return None  # none stored, or unreadable: solve from the start
+
+    def store(self, problem: StrideProblem, warm: WarmStart) -> Path:
+        self.root.mkdir(parents=True, exist_ok=True)
+        path = self._path(problem)
+        fd, tmp = tempfile.mkstemp(dir=self.root, suffix=".npz.tmp")
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                np.savez(fh, x=warm.x, lam_x=warm.lam_x, lam_g=warm.lam_g)
+            os.replace(tmp, path)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
+        return path
