@@ -49,19 +49,6 @@ def _failure(task: JogTask, message: str, started: float, **extra) -> Prediction
     return Prediction(task=task, summary=summary, **extra)
 
 
-def audit_failure_message(report: AuditReport) -> str:
-    """The failure reason of a converged solve whose samples fail the audit: each failed check, its worst value
-    against its limit, where and what."""
-    parts = []
-    for c in report.checks:
-        if c.passed:
-            continue
-        where = f" at t = {c.where:.3f} s" if c.where == c.where else ""  # nan: no sample was subject to it
-        detail = f", {c.detail}" if c.detail else ""
-        parts.append(f"{c.name} ({c.value:.3g} {c.unit}, limit {c.sense} {c.limit:.3g}{where}{detail})")
-    return "IPOPT converged but the physics audit fails: " + "; ".join(parts)
-
-
 def predict(task: JogTask, progress: ProgressFn | None = None, sample_rate_hz: float | None = None,
             cache: SolutionCache | None | bool = True) -> Prediction:
     """Plan, solve, sample at ``sample_rate_hz`` (default config/solver.yaml) and audit those samples.
@@ -102,7 +89,7 @@ def predict(task: JogTask, progress: ProgressFn | None = None, sample_rate_hz: f
     motion = sample_motion(problem, solution.x, summary, task.id, rate_hz=sample_rate_hz)
     report = audit_motion(motion, periodicity="stride")
     if not report.passed:
-        summary = dataclasses.replace(summary, success=False, message=audit_failure_message(report))
+        summary = dataclasses.replace(summary, success=False, message="IPOPT converged but the physics audit fails: " + report.failure_reason())
         return Prediction(task=task, summary=summary, plan=plan, audit=report)
     motion = dataclasses.replace(motion, summary=summary)
     if cache is not None and solution.final is not None:

@@ -311,15 +311,13 @@ def test_a_failed_audit_becomes_a_failure_message_naming_each_failed_check():
     """pipeline.predict's reason when IPOPT converged but the samples fail the audit (this path crashed once:
     it read the failed checks' names as checks)."""
     from jog_prediction.analysis.audit import AuditCheck, AuditReport
-    from jog_prediction.pipeline import audit_failure_message
 
     report = AuditReport((
         AuditCheck("cop_in_foot", False, 0.0517, 0.05, "m", 0.0151, detail="left foot"),
         AuditCheck("friction", True, 0.0, 1e-6, "N", 0.1),
         AuditCheck("normal_force", False, -3.0, -1.0, "N", float("nan"), sense=">="),
     ), False)
-    msg = audit_failure_message(report)
-    assert msg.startswith("IPOPT converged but the physics audit fails: ")
+    msg = report.failure_reason()
     assert "cop_in_foot (0.0517 m, limit <= 0.05 at t = 0.015 s, left foot)" in msg
     assert "normal_force (-3 N, limit >= -1)" in msg
     assert "friction" not in msg

@@ -92,6 +92,17 @@ class AuditReport:
     def failed(self) -> tuple[str, ...]:
         return tuple(c.name for c in self.checks if not c.passed)
 
+    def failure_reason(self) -> str:
+        """One line for a failure status: each failed check, its worst value against its limit, where and what."""
+        parts = []
+        for c in self.checks:
+            if c.passed:
+                continue
+            where = f" at t = {c.where:.3f} s" if c.where == c.where else ""  # nan: no sample was subject to it
+            detail = f", {c.detail}" if c.detail else ""
+            parts.append(f"{c.name} ({c.value:.3g} {c.unit}, limit {c.sense} {c.limit:.3g}{where}{detail})")
+        return "; ".join(parts)
+
     def text(self) -> str:
         rows = [("check", "result", "value", "limit", "unit", "worst at t (s)", "detail")]
         for c in self.checks:
