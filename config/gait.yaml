@@ -14,6 +14,26 @@ defaults:
   marker_xy_m: [10.0, 0.0]   # assumption: the thesis gives no marker distance; one stride needs only its direction
   source: "thesis sec. 3.1.1-3.1.2, 4.1.1-4.1.2 (v = 2 m/s, jog toward a marker); marker distance: assumption"
 
+curve:
+  # The clockwise / counter-clockwise paths of thesis ch. 5 (docs/gait.md, "Curved paths"): the feet's path points
+  # one chord L apart on a circle of radius R, foot yaw theta = 2 asin(L / 2R) per step (eq. 5.1-5.2), foot points
+  # by eq. 5.3-5.4, stride time T = 2 R theta / v (the centreline's arc). At R = 1.5 m the equations give
+  # theta = 21.13 deg and 1.1063 m per stride for the thesis's L = 0.55 m (T = 0.553 s at 2 m/s), 26.89 deg and
+  # 1.4077 m for eq. 4.1's L = 0.6974 m (T = 0.704 s); the thesis states "approximately 30 degrees" and 1.6 m
+  # (T = 0.8 s), which do not follow from its R and L. We keep what the equations give.
+  radius_m: 1.5
+  radius_source: >-
+    thesis sec. 5.1.1.2 / 5.2.1.2: radius of the curved path R = 1.5 m (with v = 2 m/s and an initial step length
+    L = 0.55 m, which here is a task input, step_length_m, not the default: the default stays eq. 4.1)
+  # Which foot point stands on the circle (the origin of the foot's local frame in eq. 5.3 / 5.4, where the
+  # foot's yaw pivots): heel | midfoot | toe.
+  foot_point: midfoot
+  foot_point_source: >-
+    thesis sec. 5.1.1.2: "the heel, mid-foot or the toe can be constrained"; it does not say which it used.
+    midfoot: assumption, the one point loaded through the whole jogging stance (gaits.jog.stance: the fore-foot
+    strike lands on ball and toe, the heel only in mid-stance), and between heel and toe, so neither strays far
+    from the circle.
+
 step_length:
   # Bruderlin & Calvert (1996) running step length, thesis eq. 3.1 / 4.1:
   #   L = intercept_m + (slope + level) * v_m_per_min * sqrt(H / reference_stature_m)

@@ -18,7 +18,8 @@ import yaml
 from ..resources import config_path
 from .contacts import ContactPattern, FootContact, Phase, StanceSubphase, contact_schedule, foot_stance
 from .feet import POINTS, SIDES, FootLayout, point_frame, sole_frame
-from .path import FootPose, contact_point_xy, foot_poses, side_of_step
+from .path import (CURVED_PATHS, PATH_TURN, PATHS, FootPose, contact_point_xy, curve_point_xy, foot_poses,
+                   foot_yaw_increment_rad, side_of_step, step_arc_length_m)
 
 GAITS = ("jog", "walk")
 FORMULATIONS = ("stride", "step")
@@ -36,6 +37,8 @@ class GaitConfig:
     default_skill_level: float
     default_path: str
     default_marker_xy_m: tuple[float, float]
+    default_radius_m: float  # of the cw / ccw circle
+    curve_foot_point: str  # the foot point (heel, midfoot, toe) placed on a curved path
     bc_intercept_m: float
     bc_slope_m_per_m_per_min: float
     bc_reference_stature_m: float
@@ -69,7 +72,7 @@ def _pattern(node: Mapping[str, Any]) -> ContactPattern:
 def _load(path: str) -> GaitConfig:
     with open(path) as fh:
         cfg = yaml.safe_load(fh)
-    d, sl, lim, g = cfg["defaults"], cfg["step_length"], cfg["limits"], cfg["gaits"]
+    d, sl, lim, g, cv = cfg["defaults"], cfg["step_length"], cfg["limits"], cfg["gaits"], cfg["curve"]
     if sorted(g) != sorted(GAITS):
         raise ValueError(f"gait.yaml: gaits must be {GAITS}, got {tuple(g)}")
     sources = [
@@ -80,6 +83,8 @@ def _load(path: str) -> GaitConfig:
         ("stature_m", lim["stature_m_source"]),
         ("step_length_limits", lim["step_length_H_source"]),
         ("walk_step_length", g["walk"]["step_length_source"]),
+        ("curve_radius", cv["radius_source"]),
+        ("curve_foot_point", cv["foot_point_source"]),
     ]
     for gait in GAITS:
         sources += [(f"{gait}_double_support", g[gait]["double_support_source"]),
@@ -91,6 +96,11 @@ def _load(path: str) -> GaitConfig:
         if w is not None and not (isinstance(w, (int, float)) and 0.0 <= float(w) < 0.5):
             raise ValueError(f"gait.yaml: gaits.{gait}.step_width_m must be null or in [0, 0.5) m, got {w!r}")
         widths.append((gait, None if w is None else float(w)))
+    if cv["foot_point"] not in POINTS:
+        raise ValueError(f"gait.yaml: curve.foot_point must be one of {POINTS}, got {cv['foot_point']!r}")
+    r = cv["radius_m"]
+    if isinstance(r, bool) or not isinstance(r, (int, float)) or not 0.0 < float(r) < math.inf:
+        raise ValueError(f"gait.yaml: curve.radius_m must be a positive number (m), got {r!r}")
     return GaitConfig(
         default_gait=str(d["gait"]),
         default_formulation=str(d["formulation"]),
@@ -98,6 +108,8 @@ def _load(path: str) -> GaitConfig:
         default_skill_level=float(d["skill_level"]),
         default_path=str(d["path"]),
         default_marker_xy_m=(float(d["marker_xy_m"][0]), float(d["marker_xy_m"][1])),
+        default_radius_m=float(r),
+        curve_foot_point=str(cv["foot_point"]),
         bc_intercept_m=float(sl["intercept_m"]),
         bc_slope_m_per_m_per_min=float(sl["slope_m_per_m_per_min"]),
         bc_reference_stature_m=float(sl["reference_stature_m"]),
@@ -138,6 +150,23 @@ def bruderlin_calvert_step_length_m(speed_mps: float, stature_m: float, skill_le
 def stride_time_s(step_length_m: float, speed_mps: float) -> float:
     """Two steps at the speed: T = 2 L / v (thesis sec. 4.1.2)."""
     return 2.0 * step_length_m / speed_mps
+
+
+def stride_distance_m(step_length_m: float, path: str = "straight", radius_m: float | None = None) -> float:
+    """Distance the path's centreline (the pelvis's track) covers in one stride, two steps.
+
+    Straight: 2 L. Curved (thesis sec. 5.1.1.2, "the distance covered in one stride", T = distance / v): the
+    feet's path points lie one chord L apart on the circle of radius R (eq. 5.1), theta apart at its centre
+    (eq. 5.2), so the centreline runs the arc 2 R theta = 4 R asin(L / 2R) per stride, not the chords' 2 L.
+    At R = 1.5 m, L = 0.55 m that is 1.1063 m (chords: 1.1 m), not the thesis's stated 1.6 m.
+    """
+    if path not in PATH_TURN:
+        raise ValueError(f"path must be one of {PATHS}, got {path!r}")
+    if path == "straight":
+        return 2.0 * step_length_m
+    if radius_m is None:
+        raise ValueError(f"radius_m is required on the curved path {path!r}")
+    return 2.0 * step_arc_length_m(step_length_m, radius_m)
 
 
 def step_time_s(step_length_m: float, speed_mps: float) -> float:
@@ -211,8 +240,43 @@ class GaitPlan:
     marker_xy_m: tuple[float, float]
     foot_layout: FootLayout
     sources: tuple[tuple[str, str], ...]
+    radius_m: float | None = None  # of the cw / ccw circle; None on the straight path
+    foot_point: str | None = None  # the foot point on the curve (heel, midfoot, toe); None on the straight path
 
     # ---- derived facts --------------------------------------------------------------------------------
+    @property
+    def turn(self) -> int:
+        """Sign of the path's yaw rate about +z: +1 ccw (left), -1 cw (right), 0 straight."""
+        return PATH_TURN[self.path]
+
+    @property
+    def theta_rad(self) -> float:
+        """Foot yaw increment per step, theta = 2 asin(L / 2R) (eq. 5.2); 0 on the straight path. Signed like
+        the turn, so foothold k's yaw is heading_rad + k * theta_rad."""
+        if self.radius_m is None:
+            return 0.0
+        return self.turn * foot_yaw_increment_rad(self.step_length_m, self.radius_m)
+
+    @property
+    def stride_distance_m(self) -> float:
+        """Centreline distance of one stride: 2 L (straight) or the arc 2 R |theta| (curve);
+        stride_time_s = stride_distance_m / speed_mps."""
+        return stride_distance_m(self.step_length_m, self.path, self.radius_m)
+
+    @property
+    def yaw_rate_rad_s(self) -> float:
+        """Rate of change of the path's heading: turn * v / R on a curve, 0 on the straight path."""
+        return 0.0 if self.radius_m is None else self.turn * self.speed_mps / self.radius_m
+
+    @property
+    def turn_centre_xy_m(self) -> tuple[float, float] | None:
+        """Centre of the cw / ccw circle (where the marker the thesis's subject jogs around stands): R to the
+        right (cw) or left (ccw) of the start, across the start heading; None on the straight path."""
+        if self.radius_m is None:
+            return None
+        return (-self.turn * self.radius_m * math.sin(self.heading_rad),
+                self.turn * self.radius_m * math.cos(self.heading_rad))
+
     @property
     def strike(self) -> str:
         return self.contact_pattern.strike
@@ -283,6 +347,20 @@ class GaitPlan:
                 out[f] = fh.point_xy(f)
         return out
 
+    def heading_at(self, t: float) -> float:
+        """Heading (rad, about +z) of the path's centreline at t: heading_rad + yaw_rate_rad_s * t. At foothold
+        k's strike (t = k T / 2) it is that foot's yaw. For the pelvis's yaw reference on a curve."""
+        return self.heading_rad + self.yaw_rate_rad_s * self._check_time(t)
+
+    def path_xy_at(self, t: float) -> tuple[float, float]:
+        """World (x, y) of the path's centreline at t, travelled at speed_mps from the origin at t = 0: the
+        point at arc length s = v t. At foothold k's strike it is step k's path point (the foot's path point
+        less its lateral offset). For the pelvis's horizontal reference on a curve."""
+        s = self.speed_mps * self._check_time(t)
+        if self.radius_m is None:
+            return (s * math.cos(self.heading_rad), s * math.sin(self.heading_rad))
+        return curve_point_xy(self.radius_m, s / self.radius_m, self.heading_rad, self.turn)
+
     def foothold(self, step_index: int) -> Foothold:
         for fh in self.footholds:
             if fh.step_index == step_index:
@@ -337,8 +415,15 @@ def make_gait_plan(
     foot_layout: FootLayout | None = None,
     sex: str = "male",
     config: GaitConfig | None = None,
+    radius_m: float | None = None,
+    foot_point: str | None = None,
 ) -> GaitPlan:
     """Plan one stride (formulation "stride", T = 2 L / v) or one left step ("step", T = L / v).
+
+    On a curved path ("cw", "ccw": thesis ch. 5) the stride time is the centreline's arc over the speed,
+    T = 2 R theta / v (``stride_distance_m``), the step half of it. radius_m (default config curve.radius_m,
+    1.5 m) and foot_point (the foot point placed on the circle: heel, midfoot or toe; default config
+    curve.foot_point) are used on curved paths only; the straight path keeps its sole frames on the line.
 
     foot_layout: the model's foot geometry (``FootLayout.from_model(human)``); by default computed from the
     configuration for this stature, which gives the same numbers as the model builder.
@@ -381,19 +466,41 @@ def make_gait_plan(
     marker_xy = _marker_xy(marker, c.default_marker_xy_m)
     heading = math.atan2(marker_xy[1], marker_xy[0])
     path = c.default_path if path is None else path
+    if path not in PATHS:
+        raise ValueError(f"path must be one of {PATHS}, got {path!r}")
     layout = foot_layout or FootLayout.from_config(H, sex)
+    width = dict(c.step_widths_m)[gait]
+    half_width = layout.half_separation_m if width is None else 0.5 * width
 
-    T = stride_time_s(L, v)
-    duration = T if formulation == "stride" else step_time_s(L, v)
+    R = _number("radius_m", c.default_radius_m if radius_m is None else radius_m)
+    if not R > 0.0:
+        raise ValueError(f"radius_m must be > 0, got {R}")
+    point = c.curve_foot_point if foot_point is None else foot_point
+    if point not in POINTS:
+        raise ValueError(f"foot_point must be one of {POINTS}, got {point!r}")
+    curved = path in CURVED_PATHS
+    if curved:
+        if not R > 0.5 * L:  # eq. 5.2: asin(L / 2R) needs L / 2R < 1
+            raise ValueError(f"radius_m must exceed half the step length on a curved path (eq. 5.2: theta = "
+                             f"2 asin(L / 2R)); step_length_m ({how}) = {L:.4f} m needs R > {0.5 * L:.4f} m, "
+                             f"got {R}")
+        if not R > half_width:  # else the inner foot's circle would be on the far side of the centre
+            raise ValueError(f"radius_m must exceed the feet's lateral offset from the path ({half_width:.4f} m) "
+                             f"on a curved path, got {R}")
+        # T = distance / v (thesis sec. 5.1.1.2) with the distance the centreline's arc, not 2 L / v
+        T = stride_distance_m(L, path, R) / v
+        duration = T if formulation == "stride" else 0.5 * T
+    else:
+        T = stride_time_s(L, v)
+        duration = T if formulation == "stride" else step_time_s(L, v)
     pattern = c.pattern(gait)
     phases = contact_schedule(pattern, T, duration)
 
     # every foothold whose ground contact [k T/2, k T/2 + duty T] touches the plan's window [0, duration]
     beta = pattern.duty_factor
     indices = [k for k in range(-4, 6) if k * T / 2 <= duration + _TIME_TOL_S and k * T / 2 + beta * T >= -_TIME_TOL_S]
-    width = dict(c.step_widths_m)[gait]
-    half_width = layout.half_separation_m if width is None else 0.5 * width
-    poses = foot_poses(path, L, heading, half_width, indices)
+    poses = foot_poses(path, L, heading, half_width, indices, radius_m=R if curved else None,
+                       path_point_x_m=layout.point_x_m(point) if curved else 0.0)
     footholds = tuple(_foothold(pose, layout, T, beta) for pose in poses)
 
     sources = (("step_length_m", step_source),
@@ -404,8 +511,13 @@ def make_gait_plan(
                ("skill_level", c.source("skill_level")),
                ("step_length_limits", c.source("step_length_limits")),
                ("marker", c.source("defaults")))
+    if curved:
+        sources += (("radius_m", "task input (radius_m)" if radius_m is not None else c.source("curve_radius")),
+                    ("foot_point", "argument foot_point" if foot_point is not None else c.source("curve_foot_point")),
+                    ("stride_time_s", "thesis sec. 5.1.1.2: T = stride distance / v, the distance the arc "
+                                      "2 R theta of eq. 5.1-5.2 (docs/gait.md, Curved paths)"))
     return GaitPlan(gait, formulation, path, v, H, level, L, T, duration, pattern, phases, footholds, heading,
-                    marker_xy, layout, sources)
+                    marker_xy, layout, sources, R if curved else None, point if curved else None)
 
 
 def _foothold(pose: FootPose, layout: FootLayout, stride_time: float, duty_factor: float) -> Foothold:
