@@ -523,7 +523,8 @@ class JogTask:
         return {"gait": self.gait, "formulation": self.formulation, "path": self.path,
                 "speed_mps": self.speed_mps, "stature_m": self.subject.stature_m,
                 "skill_level": self.skill_level, "step_length_m": self.step_length_m,
-                "marker": {"x": self.marker.x, "y": self.marker.y}, "sex": self.subject.sex}
+                "marker": {"x": self.marker.x, "y": self.marker.y}, "sex": self.subject.sex,
+                "radius_m": self.radius_m}
 
     # ---- codec ---------------------------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:

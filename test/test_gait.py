@@ -514,6 +514,17 @@ def test_curve_tends_to_the_straight_path_for_a_large_radius():
         assert (a.x_m + x_mid, a.y_m) == pytest.approx((b.x_m, b.y_m), abs=1e-5)
 
 
+def test_curve_radius_from_the_task():
+    from jog_msgs_py import JogTask
+
+    t = JogTask(id="curve", path="cw", radius_m=3.0, step_length_m=0.55)
+    plan = make_gait_plan(**t.gait_plan_kwargs())
+    assert plan.radius_m == 3.0 and plan.path == "cw"
+    assert plan.theta_rad == pytest.approx(-2 * math.asin(0.55 / 6.0))
+    assert JogTask(id="x").radius_m == load_gait_config().default_radius_m  # the schema's default is the config's
+    assert make_gait_plan(**JogTask(id="s").gait_plan_kwargs()).radius_m is None  # unused on the straight path
+
+
 @pytest.mark.parametrize("kwargs, field", [
     ({"path": "cw", "step_length_m": 0.55, "radius_m": 0.27}, "radius_m"),  # L / 2R > 1: no asin
     ({"path": "ccw", "step_length_m": 0.55, "radius_m": 0.275}, "radius_m"),  # R = L / 2 exactly
@@ -539,3 +550,24 @@ def test_curve_radius_must_clear_the_feet():
     with pytest.raises(ValueError, match="^radius_m must exceed half the step length"):
         foot_yaw_increment_rad(1.0, 0.5)
 
+
+@pytest.mark.parametrize("path", ["cw", "ccw"])
+@pytest.mark.parametrize("L, R", [(0.55, 0.5), (0.999, 0.5), (1.0, 0.5), (0.6974, 100.0), (1.17, 0.585)])
+def test_curve_schema_and_plan_accept_the_same_radii(path, L, R):
+    from jog_msgs_py import JogTask, TaskValidationError
+
+    try:
+        t = JogTask(id="r", path=path, step_length_m=L, radius_m=R)
+        schema_ok = True
+    except TaskValidationError as e:
+        assert e.field == "radius_m"
+        schema_ok = False
+    try:
+        plan = make_gait_plan(path=path, step_length_m=L, radius_m=R)
+        plan_ok = True
+    except ValueError as e:
+        assert str(e).startswith("radius_m")
+        plan_ok = False
+    assert schema_ok == plan_ok == (L < 2 * R)
+    if plan_ok:
+        assert make_gait_plan(**t.gait_plan_kwargs()).footholds == plan.footholds
