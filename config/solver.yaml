@@ -26,6 +26,11 @@ formulation:
   # vertical GRF dipped to 0.24 BW between its two humps, tracked 0.43 BW (docs/formulation.md). Pelvis
   # orientation: 10 (assumption), so that the legs, not the pelvis, give way to the shorter step.
   reference_keep_surge: false
+  # The trial (2.7 m/s, stances of 47 % and 44 % of its stride, a flight before each strike) is read at the trial
+  # phase aligned to the plan's contact events, per body part (reference/alignment.py): "events". "uniform" reads
+  # every DOF at t / T; then the trial's right leg swings 56 ms before the plan's right foot may lift and its
+  # pelvis is highest while the plan is still in single support.
+  reference_time_alignment: events
   tracking_dof_weights: {GT1: 1000.0, GT2: 1000.0, GT3: 1000.0, GR1: 10.0, GR2: 10.0, GR3: 10.0}
   tracking_mean_free_dofs: [GT3]
   # Ground contact (thesis eq. 2.11): equalities at every node over-determine a 9-point spline (solver notes),
@@ -47,6 +52,16 @@ formulation:
   # (assumption: the stance foot carries the body; the audit counts a foot as loaded above 5 % BW).
   single_support_min_fz_bw: 0.15
   min_load_transfer_clearance_s: 0.02
+  # Jogging's vertical GRF has one peak per stance: it rises from the strike to a peak and falls to the push-off
+  # (e.g. Cavanagh & Lafortune 1980 for mid-foot strikers; Lieberman et al. 2010, Nature 463:531, for fore-foot
+  # strikers: no impact transient either). Without this every solve split each stance into a loading and a
+  # push-off hump with a low of 0.2-0.4 BW between them (docs/formulation.md, "Why two humps"): the swing leg
+  # lifts off and lands at rest (eq. 2.11) with no flight to carry it. The vertical_load_shape rows make the
+  # stance foot's F_z non-decreasing at the dynamic nodes before the first fraction of its stance and
+  # non-increasing after the second; in between the peak is free. Assumption: a window around mid-stance.
+  # They hold from the torque-2x stage on ("all"): in the ground stage, from the kinematic solution, IPOPT was
+  # still at an infeasibility of 3 after 350 iterations with them.
+  vertical_load_peak_window: [0.35, 0.55]
   # The torque rows hold at the nodes; this fraction of the limit is kept free for the excursion between them
   # (the audit checks every 5 ms sample; a run without it exceeded a static limit by 2 % between nodes).
   torque_margin: 0.03

@@ -322,3 +322,54 @@ def test_single_support_keeps_a_minimum_load_away_from_the_transfers(small_probl
         seen_floor |= far
         seen_zero |= not far
     assert seen_floor and seen_zero and s.single_support_min_fz_bw > 0.05  # above the audit's "loaded"
+
+
+def test_vertical_load_shape_rows_rise_before_the_peak_window_and_fall_after(small_problem):
+    import dataclasses
+
+    from jog_prediction.formulation.stride import linear_rows, vertical_load_shape_pairs
+
+    prob = small_problem
+    rise, fall = prob.settings.vertical_load_peak_window
+    pairs = vertical_load_shape_pairs(prob)
+    t = prob.node_times
+    signs = {s for _, _, s in pairs}
+    assert signs == {1, -1}
+    for a, b, sign in pairs:
+        assert b > a
+        feet_a, feet_b = prob.plan.stance_feet(t[a]), prob.plan.stance_feet(t[b])
+        assert len(feet_a) == 1 and feet_a == feet_b, (t[a], t[b])  # one foot's single support
+        hold = next(prob.plan.foothold(k) for k in range(-1, 3) if prob.plan.foothold(k).side == feet_a[0]
+                    and prob.plan.foothold(k).strike_time_s <= t[a] <= prob.plan.foothold(k).lift_off_time_s)
+        u = [(t[k] - hold.strike_time_s) / (hold.lift_off_time_s - hold.strike_time_s) for k in (a, b)]
+        assert (u[1] <= rise) if sign > 0 else (u[0] >= fall), (u, sign)
+    # every single-support node before the window (after it) is in a rising (falling) pair
+    A, lb, ub = linear_rows(prob, "all")
+    nc = A.shape[0] - len(pairs)
+    wz = prob.lifted_columns(0)[:, 2]
+    x = np.random.default_rng(3).normal(size=prob.n_lifted_variables)
+    for r, (a, b, sign) in enumerate(pairs):
+        assert A[nc + r] @ x == pytest.approx(sign * (x[wz[b]] - x[wz[a]]))
+        assert np.count_nonzero(A[nc + r]) == 2
+    assert np.all(lb[nc:] == 0.0) and np.all(np.isinf(ub[nc:]))
+    # bounded only in the stages that name them (w is fixed where no dynamic row holds it)
+    _, lb_k, _ = linear_rows(prob, "kinematic")
+    assert np.all(np.isinf(lb_k[nc:])) and np.array_equal(lb_k[:nc], lb[:nc])
+    _, lb_g, _ = linear_rows(prob, "unilateral,vertical_load_shape")
+    assert np.all(lb_g[nc:] == 0.0)
+    assert "ground_wrench" in prob.chosen_blocks("vertical_load_shape")
+    off = dataclasses.replace(prob, settings=dataclasses.replace(prob.settings, vertical_load_peak_window=None))
+    assert vertical_load_shape_pairs(off) == [] and linear_rows(off)[0].shape[0] == nc
+
+
+def test_vertical_load_peak_window_is_validated(tmp_path):
+    import yaml
+
+    from jog_prediction.resources import config_path
+
+    cfg = yaml.safe_load(config_path("solver.yaml").read_text())
+    cfg["formulation"]["vertical_load_peak_window"] = [0.6, 0.4]
+    path = tmp_path / "solver.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    with pytest.raises(ValueError, match="vertical_load_peak_window"):
+        FormulationSettings.load(str(path))

@@ -375,3 +375,70 @@ def test_stride_needs_two_strikes_of_one_foot(trial, human):
     short = MocapTrial(time_s=trial.time_s[:60], columns=cols, source="first 0.4 s")
     with pytest.raises(ValueError, match="strikes"):
         normalise_stride(map_trial(short, model_hip_half_width(human)), human)
+
+
+# --- event alignment (reference/alignment.py) ---------------------------------------------------------------
+
+def _plan_and_reference(stride, alignment):
+    import dataclasses
+
+    from jog_prediction.formulation.settings import FormulationSettings
+    from jog_prediction.formulation.stride import plan_reference
+    from jog_prediction.gait.plan import make_gait_plan
+
+    plan = make_gait_plan()
+    settings = dataclasses.replace(FormulationSettings.load(), reference_time_alignment=alignment)
+    return plan, plan_reference(stride, plan, settings)
+
+
+def test_event_aligned_reference_meets_each_event_in_the_trials_posture(stride):
+    from jog_prediction.reference.alignment import LEFT_LEG, RIGHT_LEG
+
+    plan, ref = _plan_and_reference(stride, "events")
+    T = plan.stride_time_s
+    left, right = plan.foothold(0), plan.foothold(1)
+    tr = stride.contact_timing
+    body = ~(LEFT_LEG | RIGHT_LEG)
+    body[DOF_INDEX["GT1"]] = False  # x0 + v t, not the trial's
+    cases = [  # (plan time, trial phase, columns that must agree)
+        (left.lift_off_time_s, tr.left_stance_fraction, LEFT_LEG),
+        (right.strike_time_s, tr.right_strike_phase, RIGHT_LEG),
+        (right.lift_off_time_s - T, tr.right_strike_phase + tr.right_stance_fraction - 1.0, RIGHT_LEG),
+        (0.5 * (left.strike_time_s + left.lift_off_time_s), 0.5 * tr.left_stance_fraction, body),
+        (0.5 * (right.strike_time_s + right.lift_off_time_s),
+         tr.right_strike_phase + 0.5 * tr.right_stance_fraction, body),
+    ]
+    for t, phase, cols in cases:
+        got = ref(np.array([t]))[0]
+        want = stride.q_at(np.array([phase]))[0]
+        np.testing.assert_allclose(got[cols], want[cols], atol=1e-9, err_msg=f"t = {t:.4f} s")
+    # and the uniform reading does not: the trial's right foot lifts 8 % of a stride before the plan's
+    _, uniform = _plan_and_reference(stride, "uniform")
+    t = right.lift_off_time_s - T
+    gap = uniform(np.array([t]))[0] - stride.q_at(np.array([tr.right_strike_phase + tr.right_stance_fraction - 1]))[0]
+    assert np.max(np.abs(gap[RIGHT_LEG])) > 0.1
+
+
+def test_event_aligned_reference_is_periodic_and_continuous(stride):
+    plan, ref = _plan_and_reference(stride, "events")
+    T = plan.stride_time_s
+    t = np.linspace(0.0, T, 2001)
+    q = ref(t)
+    free = np.ones(NDOF, bool)
+    free[DOF_INDEX["GT1"]] = False
+    np.testing.assert_allclose(q[0, free], q[-1, free], atol=1e-9)
+    # piecewise-linear time maps of a smooth trial: no jumps between neighbouring samples (0.35 ms apart)
+    assert np.max(np.abs(np.diff(q[:, free], axis=0))) < 0.01
+
+
+def test_contact_timing_and_time_maps_reject_bad_input(stride):
+    from jog_prediction.reference.alignment import ContactTiming, EventAlignment
+
+    with pytest.raises(ValueError, match="left_stance_fraction"):
+        ContactTiming(0.5, 1.2, 0.5)
+    with pytest.raises(ValueError, match="left strike"):
+        stride.mirrored("right").contact_timing
+    # events in another cyclic order (the right stance inside the left one) have no increasing time map
+    odd = EventAlignment(ContactTiming(0.5, 0.5, 0.5), ContactTiming(0.3, 0.9, 0.2))
+    with pytest.raises(ValueError, match="order"):
+        odd.parts(np.array([0.3]))

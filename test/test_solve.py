@@ -18,6 +18,7 @@ import pinocchio as pin
 import pytest
 
 from jog_prediction.analysis.audit import audit_motion, dof_permutation, load_urdf_model
+from jog_prediction.analysis.metrics import vertical_force_peaks
 
 REPO = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
@@ -174,14 +175,18 @@ def test_the_stride_is_periodic(solved):
 
 # ---- it looks like jogging ----------------------------------------------------------------------------
 def test_each_foot_carries_the_body_through_its_stance(solved):
-    """Vertical GRF in body weights: one loading phase per foot and stride, peaks of jogging size.
+    """Vertical GRF in body weights, at every published sample: one loading phase per foot and stride, with
+    a single peak (prominence >= 0.1 BW, as jog-analyze counts them) of jogging size.
 
-    (Not yet a single peak: the solve's vertical force dips after heel-off and rises again for the push-off;
-    docs/formulation.md, open problems.)"""
+    The formulation's vertical_load_shape rows make F_z rise and fall at the dynamic nodes
+    (docs/formulation.md, "Why two humps"); this checks the published samples between them too."""
     _, rec, _, _ = solved
     bw = rec.body_weight_n
-    for W in (np.asarray(rec.grf_left), np.asarray(rec.grf_right)):
+    for side, W in (("left", np.asarray(rec.grf_left)), ("right", np.asarray(rec.grf_right))):
         fz = W[:, 2] / bw
+        peaks, dip = vertical_force_peaks(fz)
+        assert len(peaks) == 1, (f"{side} foot: {len(peaks)} vertical GRF peaks at t = "
+                                 f"{[round(float(rec.time_s[i]), 3) for i in peaks]} s (low between: {dip} BW)")
         loaded = fz > 0.05
         # one contiguous loaded interval (allowing the stride's wrap-around at t = 0 / T)
         changes = int(np.count_nonzero(np.diff(loaded.astype(int)) != 0))

@@ -32,6 +32,9 @@ class FormulationSettings:
     contact_roll_band_rad: float = 0.087
     single_support_min_fz_bw: float = 0.0
     min_load_transfer_clearance_s: float = 0.02
+    # The vertical load of a foot in single support rises until this fraction of its stance and falls from the
+    # second one on (the vertical_load_shape rows); None: no such rows
+    vertical_load_peak_window: tuple[float, float] | None = None
     torque_margin: float = 0.0
     friction_pyramid_mu: float = 0.7
     zmp_margin_m: float = 0.01
@@ -41,6 +44,9 @@ class FormulationSettings:
     kinematic_rate_hz: float = 100.0
     transfer_refinement_s: tuple[float, ...] = (0.002, 0.005, 0.01, 0.02)
     reference_keep_surge: bool = True
+    # "events": each body part's reference read at its contact-event-aligned trial phase (reference/alignment.py);
+    # "uniform": every DOF at t / T
+    reference_time_alignment: str = "events"
     tracking_dof_weights: tuple[tuple[str, float], ...] = ()  # (DOF name, weight); the others weigh 1
     # DOFs whose tracking error has its (quadrature-weighted) mean removed: their shape is tracked, not their level
     tracking_mean_free_dofs: tuple[str, ...] = ()
@@ -87,6 +93,15 @@ class FormulationSettings:
             if bad:
                 raise ValueError(f"config/solver.yaml: tracking_mean_free_dofs names unknown DOFs {bad}")
             kwargs["tracking_mean_free_dofs"] = names
+        if kwargs.get("reference_time_alignment", "events") not in ("events", "uniform"):
+            raise ValueError("config/solver.yaml: reference_time_alignment must be 'events' or 'uniform', got "
+                             f"{kwargs['reference_time_alignment']!r}")
+        if kwargs.get("vertical_load_peak_window") is not None:
+            win = tuple(float(v) for v in kwargs["vertical_load_peak_window"])
+            if len(win) != 2 or not 0.0 <= win[0] <= win[1] <= 1.0:
+                raise ValueError("config/solver.yaml: vertical_load_peak_window must be [a, b] with 0 <= a <= b <= 1, "
+                                 f"got {kwargs['vertical_load_peak_window']!r}")
+            kwargs["vertical_load_peak_window"] = win
         if "transfer_refinement_s" in kwargs:
             kwargs["transfer_refinement_s"] = tuple(float(v) for v in kwargs["transfer_refinement_s"])
         kwargs.update(ipopt=tuple(sorted(ipopt.items())), max_wall_time_s=wall,

@@ -38,6 +38,7 @@ from ..dynamics.symbolic import SymbolicModel
 from ..gait.plan import GaitPlan
 from ..model.builder import HumanModel
 from ..model.joints import DOF_INDEX, NDOF
+from ..reference.alignment import ContactTiming, EventAlignment
 from ..model.limits import StrengthModel, TorqueLimits, load_strength_model, load_torque_limits
 from .bspline import BSplineBasis
 from .settings import FormulationSettings
@@ -104,6 +105,8 @@ class NodeRows:
 
 
 KINEMATIC_BLOCKS = ("contact_height", "contact_velocity", "contact_position", "contact_roll")
+# Rows linear in x across nodes (after the node rows): the continuity rows are always bounded, these by name.
+LINEAR_BLOCKS = ("vertical_load_shape",)
 
 
 @dataclass(frozen=True, eq=False)
@@ -194,26 +197,41 @@ class StrideProblem:
         return self.groups[0].times
 
     def block_names(self) -> tuple[str, ...]:
-        return tuple(b for g in self.groups for b, _ in g.rows.blocks)
+        """The node blocks of every group, then the linear blocks across nodes."""
+        return tuple(b for g in self.groups for b, _ in g.rows.blocks) + LINEAR_BLOCKS
+
+    @property
+    def n_lifted_variables(self) -> int:
+        """Control points, then each group's per-node variables (node-major): the NLP's x."""
+        return self.n_variables + sum(g.n_lift * g.times.size for g in self.groups)
+
+    def lifted_columns(self, group: int) -> np.ndarray:
+        """(nodes, n_lift) columns of ``groups[group]``'s per-node variables in the NLP's x."""
+        start = self.n_variables + sum(g.n_lift * g.times.size for g in self.groups[:group])
+        g = self.groups[group]
+        return start + np.arange(g.times.size * g.n_lift).reshape(g.times.size, g.n_lift)
+
+    def chosen_blocks(self, constraints: str) -> tuple[str, ...] | None:
+        """The block names a stage's ``constraints`` bound ("all": None)."""
+        if constraints == "all":
+            return None
+        if constraints == "kinematic":
+            return KINEMATIC_BLOCKS
+        chosen = tuple(c.strip() for c in constraints.split(","))
+        unknown = set(chosen) - set(self.block_names())
+        if unknown:
+            raise ValueError(f"stage constraints: unknown blocks {sorted(unknown)}; known: {self.block_names()}")
+        # w only means the motion's ground wrench where its defining rows hold
+        dyn = ({b for b, _ in self.groups[0].rows.blocks} | {"vertical_load_shape"}) - {"ground_wrench"}
+        if dyn & set(chosen):
+            chosen = tuple(chosen) + ("ground_wrench",)
+        return chosen
 
     def stage_bounds(self, constraints: str, torque_limit_scale: float = 1.0) -> list[tuple[np.ndarray, np.ndarray]]:
         """Per group, the bounds for a stage: "all" blocks, "kinematic" ones, or a comma-separated list of
         block names (the others unbounded). ``torque_limit_scale`` s > 1 widens the torque rows: the static
         limits to s times their half range about their centre, the strength curves by (s - 1) x their peak."""
-        if constraints == "all":
-            chosen = None
-        elif constraints == "kinematic":
-            chosen = KINEMATIC_BLOCKS
-        else:
-            chosen = tuple(c.strip() for c in constraints.split(","))
-            unknown = set(chosen) - set(self.block_names())
-            if unknown:
-                raise ValueError(f"stage constraints: unknown blocks {sorted(unknown)}; known: {self.block_names()}")
-        if chosen is not None:
-            # w only means the motion's ground wrench where its defining rows hold
-            dyn = {b for b, _ in self.groups[0].rows.blocks} - {"ground_wrench"}
-            if dyn & set(chosen):
-                chosen = tuple(chosen) + ("ground_wrench",)
+        chosen = self.chosen_blocks(constraints)
         out = [g.bounds(chosen) for g in self.groups]
         if torque_limit_scale != 1.0:
             if not torque_limit_scale > 1.0:
@@ -463,8 +481,10 @@ ReferenceFn = Callable[[np.ndarray], np.ndarray]
 
 
 def plan_reference(reference, plan: GaitPlan, settings: FormulationSettings) -> ReferenceFn:
-    """The tracking reference of a plan: the trial's angles at phase t / T, and its pelvis progression
-    GT1 = x0 + v t (+ the trial's surge, scaled, if ``settings.reference_keep_surge``).
+    """The tracking reference of a plan: the trial's angles at phase t / T (with
+    ``settings.reference_time_alignment == "events"``: at the trial phases aligned to the plan's contact
+    events, reference/alignment.py), and its pelvis progression GT1 = x0 + v t (+ the trial's surge, scaled,
+    if ``settings.reference_keep_surge``).
 
     x0 puts the pelvis over the centre of the first left foothold's contact points at the middle of that
     stance, where a runner's pelvis passes over the foot; with GT1 tracked, 0 (the pelvis over the foot at
@@ -477,7 +497,13 @@ def plan_reference(reference, plan: GaitPlan, settings: FormulationSettings) -> 
     T, v = plan.stride_time_s, plan.speed_mps
     x0 = centre_x - v * t_mid
     keep = settings.reference_keep_surge
-    return lambda t: reference.at_time(t, T, v, gt1_offset_m=x0, keep_surge=keep)
+    alignment = None
+    if settings.reference_time_alignment == "events":
+        second = plan.foothold(1)
+        plan_timing = ContactTiming(second.strike_time_s / T, (first.lift_off_time_s - first.strike_time_s) / T,
+                                    (second.lift_off_time_s - second.strike_time_s) / T)
+        alignment = EventAlignment(reference.contact_timing, plan_timing)
+    return lambda t: reference.at_time(t, T, v, gt1_offset_m=x0, keep_surge=keep, alignment=alignment)
 
 
 def with_nodes(problem: StrideProblem, nodes: int) -> StrideProblem:
@@ -563,3 +589,50 @@ def continuity_rows(problem: StrideProblem, P: ca.MX) -> tuple[ca.MX, np.ndarray
     lb = np.concatenate([np.zeros(len(keep)), np.zeros(NDOF), -eps * np.ones(NDOF)])
     ub = np.concatenate([np.zeros(len(keep)), np.zeros(NDOF), eps * np.ones(NDOF)])
     return g, lb, ub
+
+
+def vertical_load_shape_pairs(problem: StrideProblem) -> list[tuple[int, int, int]]:
+    """(node a, node b, sign) for consecutive dynamic nodes a < b of one foot's single support with
+    sign * (F_z(b) - F_z(a)) >= 0: +1 while both lie before the first fraction of the foot's stance in
+    ``settings.vertical_load_peak_window`` (the load rises), -1 while both lie after the second (it falls).
+
+    In single support the needed wrench w is the stance foot's, so these are rows on w_z alone. Why: every
+    solve without them split each stance's vertical force into a loading and a push-off hump with a low of
+    0.2-0.4 BW between them (docs/formulation.md, "Why two humps"), where jogging has one.
+    """
+    window = problem.settings.vertical_load_peak_window
+    if window is None:
+        return []
+    plan, t = problem.plan, problem.node_times
+    rise, fall = window
+    pairs = []
+    for step in range(-1, 3):  # every foothold whose stance overlaps [0, T]
+        hold = plan.foothold(step)
+        start, end = hold.strike_time_s, hold.lift_off_time_s
+        own = [k for k, tk in enumerate(t) if start <= tk <= end and plan.stance_feet(tk) == (hold.side,)]
+        u = {k: (t[k] - start) / (end - start) for k in own}
+        for a, b in zip(own[:-1], own[1:]):
+            if u[b] <= rise:
+                pairs.append((a, b, 1))
+            elif u[a] >= fall:
+                pairs.append((a, b, -1))
+    return sorted(set(pairs))
+
+
+def linear_rows(problem: StrideProblem, constraints: str = "all") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(A, lb, ub) of the rows linear in the NLP's x (``problem.n_lifted_variables`` columns): the continuity
+    rows (always bounded), then the vertical_load_shape rows (bounded when the stage's constraints name them)."""
+    X = ca.MX.sym("x", problem.n_variables)
+    gc, lbc, ubc = continuity_rows(problem, ca.reshape(X, problem.basis.n_ctrl, NDOF))
+    Gc = np.array(ca.densify(ca.Function("gc", [X], [ca.jacobian(gc, X)])(np.zeros(problem.n_variables))))
+    pairs = vertical_load_shape_pairs(problem)
+    A = np.zeros((Gc.shape[0] + len(pairs), problem.n_lifted_variables))
+    A[:Gc.shape[0], :problem.n_variables] = Gc
+    wz = problem.lifted_columns(0)[:, 2]  # w = (force, moment) in BW: F_z
+    for r, (a, b, sign) in enumerate(pairs):
+        A[Gc.shape[0] + r, wz[b]], A[Gc.shape[0] + r, wz[a]] = sign, -sign
+    chosen = problem.chosen_blocks(constraints)
+    on = chosen is None or "vertical_load_shape" in chosen
+    lb = np.concatenate([lbc, np.zeros(len(pairs)) if on else np.full(len(pairs), -np.inf)])
+    ub = np.concatenate([ubc, np.full(len(pairs), np.inf)])
+    return A, lb, ub

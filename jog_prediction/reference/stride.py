@@ -27,6 +27,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..model import joints as J
+from .alignment import ContactTiming, EventAlignment
 from .interpolation import NaturalCubic, PeriodicCubic
 from .mapping import MappedMotion, map_trial, model_hip_half_width
 from .mocap import MocapTrial, load_bmclab_running
@@ -151,6 +152,13 @@ class ReferenceStride:
         object.__setattr__(self, "_spline", PeriodicCubic(detrended))
 
     @property
+    def contact_timing(self) -> ContactTiming:
+        """The trial's strike phases and stance fractions (phase 0: the left strike)."""
+        if self.left_strike_phase != 0.0:
+            raise ValueError("the contact timing is defined for a stride that starts with the left strike")
+        return ContactTiming(self.right_strike_phase, self.left_stance_fraction, self.right_stance_fraction)
+
+    @property
     def n_samples(self) -> int:
         return int(self.phase.size)
 
@@ -182,17 +190,25 @@ class ReferenceStride:
         return np.asarray(t, dtype=float) / stride_time_s
 
     def at_time(self, t: np.ndarray | float, stride_time_s: float | None = None,
-                speed_mps: float | None = None, gt1_offset_m: float = 0.0, keep_surge: bool = False) -> np.ndarray:
+                speed_mps: float | None = None, gt1_offset_m: float = 0.0, keep_surge: bool = False,
+                alignment: EventAlignment | None = None) -> np.ndarray:
         """Reference for a task with stride time T and speed v: GT1 = offset + v t, the rest at phase t / T.
 
         t = 0 is the left strike; T and v default to the trial's. The trial's within-stride surge of GT1
         (its deviation from uniform progression, 6.6 cm peak to peak in the BMClab trial, mostly from its
         unequal steps) is dropped unless ``keep_surge``, then scaled by v T / trial stride length.
+        ``alignment``: read each body part at its event-aligned trial phase (reference/alignment.py) instead
+        of t / T.
         """
         T = self.trial_stride_time_s if stride_time_s is None else float(stride_time_s)
         v = self.trial_speed_mps if speed_mps is None else float(speed_mps)
         s = self._phase_of(t, T)
-        q = self._spline(s)  # type: ignore[attr-defined]
+        if alignment is None:
+            q = self._spline(s)  # type: ignore[attr-defined]
+        else:
+            q = np.empty(s.shape + (J.NDOF,))
+            for cols, s_part in alignment.parts(s):
+                q[..., cols] = self._spline(s_part)[..., cols]  # type: ignore[attr-defined]
         surge = q[..., _GT1] * (v * T / self.trial_stride_length_m) if keep_surge else 0.0
         q[..., _GT1] = gt1_offset_m + v * np.asarray(t, dtype=float) + surge
         return q

@@ -21,7 +21,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from ..formulation.stride import StrideProblem, continuity_rows
+from ..formulation.stride import StrideProblem, linear_rows
 from ..model.joints import NDOF
 
 NZ = 3 * NDOF
@@ -192,11 +192,9 @@ class StrideNLP:
         self.track_const = float(np.einsum("ki,ikl,li->", ref, Wt, ref, optimize=True))
         self.track_mask = problem.tracking_dof_weights
 
-        # continuity rows: linear in the control points
-        X = ca.MX.sym("x", self.n_ctrl_vars)
-        gc, self.lbc, self.ubc = continuity_rows(problem, ca.reshape(X, n, NDOF))
-        Gc = ca.Function("gc", [X], [ca.jacobian(gc, X)])(np.zeros(self.n_ctrl_vars))
-        self.Gc = np.array(ca.densify(Gc))
+        # rows linear in x: continuity (control points), vertical load shape (w)
+        assert problem.n_lifted_variables == self.nx
+        self.Gc, self.lbc, self.ubc = linear_rows(problem)
         self.nc = self.Gc.shape[0]
         self.ng_full = self.n_node_rows + self.nc
 
@@ -373,7 +371,7 @@ class StrideNLP:
     def g_value(self, x) -> np.ndarray:
         x = self._full(x)
         parts = [self._call(gr.f_val, *gr.inputs(self.node_states(x, gr), x))[0] for gr in self.groups]
-        return self._select(np.concatenate(parts + [self.Gc @ x[:self.n_ctrl_vars]]))
+        return self._select(np.concatenate(parts + [self.Gc @ x]))
 
     def _select(self, g_full: np.ndarray) -> np.ndarray:
         return g_full if self._all_rows else g_full[self.kept]
@@ -422,7 +420,7 @@ class StrideNLP:
                 nz[gr.wtarget] += J[:, gr.jw_idx].reshape(-1)  # one NLP entry per node entry
             parts.append(G)
         nz[self._jc_target] += self._jc_vals
-        out_g[:] = self._select(np.concatenate(parts + [self.Gc @ x[:self.n_ctrl_vars]]))
+        out_g[:] = self._select(np.concatenate(parts + [self.Gc @ x]))
         out_jac[:] = nz if self._all_rows else nz[self._jsel]
 
     def hess_lag(self, x, p, lam_f, lam_g, out_h):
@@ -502,7 +500,7 @@ class StrideNLP:
         f1 = 0
         for i in np.flatnonzero(self.track_mask):
             f1 = f1 + ca.mtimes(E[:, int(i)].T, ca.mtimes(ca.DM(Wt[i]), E[:, int(i)]))
-        g = ca.vertcat(*gs, ca.mtimes(ca.DM(self.Gc), X[:self.n_ctrl_vars]))
+        g = ca.vertcat(*gs, ca.mtimes(ca.DM(self.Gc), X))
         if not self._all_rows:
             g = g[self.kept.tolist()]
         return X, w, w[0] * f1 + w[1] * f2, g
@@ -516,8 +514,7 @@ class StrideNLP:
                     torque_limit_scale: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
         """Bounds of the full constraint vector (node rows node-major per group, then continuity)."""
         per_group = problem.stage_bounds(constraints, torque_limit_scale)
-        X = ca.MX.sym("x", problem.n_variables)
-        _, lbc, ubc = continuity_rows(problem, ca.reshape(X, problem.basis.n_ctrl, NDOF))
+        _, lbc, ubc = linear_rows(problem, constraints)
         return (np.concatenate([lb.reshape(-1, order="F") for lb, _ in per_group] + [lbc]),
                 np.concatenate([ub.reshape(-1, order="F") for _, ub in per_group] + [ubc]))
 
