@@ -321,7 +321,9 @@ class ResultSummary(_JsonMessage):
     ``start_stamp_ns``: the stamp of the motion's first sample (motion time, see interfaces.md), null when no
     motion was produced; ``solve_time_s``: wall-clock time of all stages; ``objective_terms``: e.g.
     ``{"tracking": f1, "effort": f2}`` of the last stage; ``constraint_violation``: IPOPT's final
-    constraint violation; ``peak_grf_bw``: peak vertical GRF per foot / body weight.
+    constraint violation; ``peak_grf_bw``: peak vertical GRF per foot / body weight; ``n_variables`` /
+    ``n_constraints``: the size of the problem solved (design variables: the B-spline control points; rows of
+    the last stage's NLP), the figures the thesis reports with each result; 0 when no problem was built.
     """
 
     id: str
@@ -334,6 +336,8 @@ class ResultSummary(_JsonMessage):
     iterations: int = 0
     constraint_violation: float | None = None
     start_stamp_ns: int | None = None
+    n_variables: int = 0
+    n_constraints: int = 0
 
     def __post_init__(self) -> None:
         with _as_event_error():
@@ -361,6 +365,8 @@ class ResultSummary(_JsonMessage):
             _set(self, "constraint_violation", _optional_float("constraint_violation", self.constraint_violation))
             if self.start_stamp_ns is not None:
                 _set(self, "start_stamp_ns", _stamp("start_stamp_ns", self.start_stamp_ns))
+            _set(self, "n_variables", _count("n_variables", self.n_variables))
+            _set(self, "n_constraints", _count("n_constraints", self.n_constraints))
 
     # ---- from the core's objects (duck-typed: no import of jog_prediction here) ---------------------------
     @classmethod
@@ -371,7 +377,9 @@ class ResultSummary(_JsonMessage):
                    bag_path=None if bag_path is None else str(bag_path), solve_time_s=float(summary.wall_time_s),
                    objective_terms={k: float(v) for k, v in summary.objective_terms.items()},
                    peak_grf_bw=peak_grf_bw or PeakGrf(), iterations=int(summary.iterations),
-                   constraint_violation=float(summary.constraint_violation), start_stamp_ns=start_stamp_ns)
+                   constraint_violation=float(summary.constraint_violation), start_stamp_ns=start_stamp_ns,
+                   n_variables=int(getattr(summary, "n_variables", 0)),
+                   n_constraints=int(getattr(summary, "n_constraints", 0)))
 
     @classmethod
     def from_motion(cls, motion: Any, *, start_stamp_ns: int, bag_path: str | None = None) -> "ResultSummary":

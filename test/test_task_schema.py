@@ -766,13 +766,15 @@ def test_result_summary_round_trip_and_from_the_core():
     from jog_prediction.motion import SolveSummary
 
     s = SolveSummary(task_id="r1", success=True, message="", objective_terms={"tracking": 0.1, "effort": 2.0},
-                     constraint_violation=1e-6, iterations=321, wall_time_s=55.5)
+                     constraint_violation=1e-6, iterations=321, wall_time_s=55.5, n_variables=825,
+                     n_constraints=4321)
     r = ResultSummary.from_solve_summary(s, bag_path="bags/r1", peak_grf_bw=PeakGrf(2.4, 2.5),
                                          start_stamp_ns=1_700_000_000_000_000_000)
     d = json.loads(r.to_json())
     assert set(d) == {"id", "success", "message", "bag_path", "solve_time_s", "objective_terms", "peak_grf_bw",
-                      "iterations", "constraint_violation", "start_stamp_ns"}
+                      "iterations", "constraint_violation", "start_stamp_ns", "n_variables", "n_constraints"}
     assert d["peak_grf_bw"] == {"left": 2.4, "right": 2.5} and d["iterations"] == 321
+    assert (d["n_variables"], d["n_constraints"]) == (825, 4321)  # the problem's size, as the thesis reports it
     assert ResultSummary.from_json(r.to_json()) == r and ResultSummary.from_msg(r.to_msg()) == r
     grf = np.zeros((5, 6))
     grf[2, 2] = 1633.56
@@ -799,6 +801,7 @@ def test_result_summary_round_trip_and_from_the_core():
     ({"id": "a", "success": True, "objective_terms": {"t": "1"}}, "objective_terms.t"),
     ({"id": "a", "success": True, "objective_terms": [1]}, "objective_terms"),
     ({"id": "a", "success": True, "iterations": 1.5}, "iterations"),
+    ({"id": "a", "success": True, "n_constraints": -1}, "n_constraints"),
     ({"id": "a", "success": True, "start_stamp_ns": -5}, "start_stamp_ns"),
     ({"id": "a", "success": True, "bag_path": 5}, "bag_path"),
 ])
