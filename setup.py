@@ -17,6 +17,7 @@ CONSOLE_SCRIPTS = [
     'jog-model = jog_prediction.cli.model_report:main',
     'jog-predict = jog_prediction.cli.predict:main',
     'jog-analyze = jog_prediction.cli.analyze:main',
+    'jog-study = jog_prediction.cli.study:main',
     'planner_node = jog_prediction.nodes.planner_node:main',
     'jog-task = jog_prediction.cli.task_client:main',
     'jog-play = jog_prediction.cli.play:main',
