@@ -9,7 +9,9 @@ seconds. The last test runs the real thing: the thesis task (solved once for the
 from __future__ import annotations
 
 import json
+import os
 import re
+import signal
 import subprocess
 import sys
 import textwrap
@@ -326,3 +328,44 @@ def test_jog_study_runs_a_study_end_to_end(solved, tmp_path):
     assert md.strip() in r.stdout  # the table is printed too
     print(f"jog-study e2e: {elapsed:.1f} s; thesis case {thesis['wall_time_s']:.1f} s, "
           f"solve {thesis['solve_time_s']:.1f} s, {thesis['iterations']} iterations")
+
+
+def test_a_terminated_study_stops_its_running_solves(tmp_path):
+    """The cases run in their own sessions (a timed-out one is ended with its process group), so a SIGTERM
+    or Ctrl-C to jog-study must end them itself: no solve may go on burning the cores unseen."""
+    (tmp_path / "sleeper.py").write_text("import os, sys, time\nprint(f'pid {os.getpid()}', file=sys.stderr, "
+                                         "flush=True)\ntime.sleep(300)\n")
+    p = _study(tmp_path, "name: term\ndescription: x (Figure 4.1)\nbase_task: BASE\ncases:\n  - name: a\n"
+                         "  - name: b\n")
+    code = ("import sys; import jog_prediction.studies.runner as r; r.PREDICT_MODULE = 'sleeper'; "
+            "from jog_prediction.cli.study import main; "
+            f"sys.exit(main(['run', {str(p)!r}, '--out', {str(tmp_path / 'out')!r}, '--jobs', '2']))")
+    proc = subprocess.Popen([sys.executable, "-c", code], stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "PYTHONPATH": str(tmp_path)})
+    pids = []
+    deadline = time.monotonic() + 60
+    for line in proc.stderr:
+        m = re.search(r"\] pid (\d+)$", line.strip())
+        if m:
+            pids.append(int(m.group(1)))
+        if len(pids) == 2 or time.monotonic() > deadline:
+            break
+    assert len(pids) == 2, "the two stand-in solves did not start"
+    proc.send_signal(signal.SIGTERM)
+    rest = proc.stderr.read()
+    assert proc.wait(30) == 130, rest
+    assert "interrupted" in rest
+    for _ in range(50):
+        if not any(_alive(pid) for pid in pids):
+            break
+        time.sleep(0.1)
+    assert not any(_alive(pid) for pid in pids), "a solve outlived its study"
+
+
+def _alive(pid: int) -> bool:
+    """Running (a zombie waiting for a parent that does not reap is not)."""
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return False
+    return not re.search(r"^State:\s+Z", status, re.M)

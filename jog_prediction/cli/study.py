@@ -12,6 +12,7 @@ field on stderr, nothing run) or the arguments are wrong; 130 interrupted (the r
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from pathlib import Path
 
@@ -74,6 +75,10 @@ def _list() -> int:
     return 1 if bad else 0
 
 
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = _parser()
     args = parser.parse_args(argv)
@@ -93,6 +98,12 @@ def main(argv: list[str] | None = None) -> int:
     options = RunOptions(jobs=args.jobs, cache=not args.no_cache, timeout_s=args.timeout)
     print(f"jog-study: {study.name}: {len(study.cases)} case(s), {args.jobs} at a time, into "
           f"{Path(args.out) / study.name}", file=sys.stderr, flush=True)
+    # the solves run in their own sessions (so that a timed-out one can be ended with its group): a SIGTERM
+    # to this process must end them too, as Ctrl-C does
+    try:
+        previous = signal.signal(signal.SIGTERM, _interrupt)
+    except ValueError:  # not the main thread: no handler can be set, Ctrl-C still works
+        previous = None
     try:
         result = run_study(study, args.out, options)
     except KeyboardInterrupt:
@@ -101,6 +112,9 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as e:
         print(f"jog-study: cannot write into {args.out}: {e}", file=sys.stderr)
         return 2
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
     print((result.out_dir / "summary.md").read_text(encoding="utf-8"))
     for r in result.runs:
         if not r.succeeded:

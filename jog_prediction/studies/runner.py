@@ -197,8 +197,8 @@ def run_case(study: Study, case: Case, out_dir: Path, options: RunOptions, echo:
     summary = _last_json(stdout)
     base = dict(case=case, returncode=rc, wall_time_s=wall, command=shown, summary=summary,
                 stderr_tail=tuple(tail))
-    if stopper.fired.is_set():
-        interrupted = running is not None and running.stopping
+    interrupted = running is not None and running.stopping
+    if stopper.fired.is_set() or interrupted:
         return CaseRun(status="crashed" if interrupted else "timed_out",
                        reason="stopped: the study was interrupted" if interrupted else
                        f"timed out: still running after its limit of {limit:.0f} s (jog-study --timeout)", **base)
