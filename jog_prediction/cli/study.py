@@ -7,7 +7,8 @@ cases, summary.md and summary.json (docs/studies.md). The table is printed on st
 
 Exit status: 0 every case solved and passed the audit; 1 a case failed, was invalid, timed out or crashed,
 or a bag failed the audit (after everything was written); 2 the study file is invalid (the file and the
-field on stderr, nothing run) or the arguments are wrong; 130 interrupted (the running solves are stopped).
+field on stderr, nothing run) or the arguments are wrong; 130 interrupted (Ctrl-C, SIGTERM: the running
+solves are stopped).
 """
 from __future__ import annotations
 

@@ -168,7 +168,8 @@ def _read(path: Path) -> Any:
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise StudyError(path, "<file>", "no such study file") from None
+        raise StudyError(path, "<file>", "no such study file (nor a shipped study of that name: jog-study "
+                                         "list)") from None
     except (OSError, UnicodeDecodeError) as e:
         raise StudyError(path, "<file>", f"cannot be read: {e}") from None
     try:
