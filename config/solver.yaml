@@ -61,7 +61,13 @@ formulation:
   # non-increasing after the second; in between the peak is free. Assumption: a window around mid-stance.
   # They hold from the torque-2x stage on ("all"): in the ground stage, from the kinematic solution, IPOPT was
   # still at an infeasibility of 3 after 350 iterations with them.
-  vertical_load_peak_window: [0.35, 0.55]
+  vertical_load_peak_window: {jog: [0.35, 0.55]}  # jogging only: walking's vertical GRF has two humps
+  # The same for the fore-aft force along the stance foot (fore_aft_shape rows): a runner's stance brakes, then
+  # propels (e.g. Cavanagh & Lafortune 1980; Novacheck 1998), once each. Without the rows every solve braked and
+  # propelled twice per stance (the swing leg's forward swing and its braking before the strike act through the
+  # stance foot; docs/formulation.md). Braking (<= 0) before 40 % of the stance, propulsion (>= 0) after 60 %:
+  # assumption, a window around the mid-stance switch.
+  fore_aft_switch_window: {jog: [0.4, 0.6]}
   # The torque rows hold at the nodes; this fraction of the limit is kept free for the excursion between them
   # (the audit checks every 5 ms sample; a run without it exceeded a static limit by 2 % between nodes).
   torque_margin: 0.03

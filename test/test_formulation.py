@@ -327,10 +327,10 @@ def test_single_support_keeps_a_minimum_load_away_from_the_transfers(small_probl
 def test_vertical_load_shape_rows_rise_before_the_peak_window_and_fall_after(small_problem):
     import dataclasses
 
-    from jog_prediction.formulation.stride import linear_rows, vertical_load_shape_pairs
+    from jog_prediction.formulation.stride import fore_aft_shape_nodes, linear_rows, vertical_load_shape_pairs
 
     prob = small_problem
-    rise, fall = prob.settings.vertical_load_peak_window
+    rise, fall = prob.settings.shape_window("vertical_load_peak_window", "jog")
     pairs = vertical_load_shape_pairs(prob)
     t = prob.node_times
     signs = {s for _, _, s in pairs}
@@ -345,21 +345,24 @@ def test_vertical_load_shape_rows_rise_before_the_peak_window_and_fall_after(sma
         assert (u[1] <= rise) if sign > 0 else (u[0] >= fall), (u, sign)
     # every single-support node before the window (after it) is in a rising (falling) pair
     A, lb, ub = linear_rows(prob, "all")
-    nc = A.shape[0] - len(pairs)
+    nc = A.shape[0] - len(pairs) - len(fore_aft_shape_nodes(prob))
+    sl = slice(nc, nc + len(pairs))
     wz = prob.lifted_columns(0)[:, 2]
     x = np.random.default_rng(3).normal(size=prob.n_lifted_variables)
     for r, (a, b, sign) in enumerate(pairs):
         assert A[nc + r] @ x == pytest.approx(sign * (x[wz[b]] - x[wz[a]]))
         assert np.count_nonzero(A[nc + r]) == 2
-    assert np.all(lb[nc:] == 0.0) and np.all(np.isinf(ub[nc:]))
+    assert np.all(lb[sl] == 0.0) and np.all(np.isinf(ub[sl]))
     # bounded only in the stages that name them (w is fixed where no dynamic row holds it)
     _, lb_k, _ = linear_rows(prob, "kinematic")
-    assert np.all(np.isinf(lb_k[nc:])) and np.array_equal(lb_k[:nc], lb[:nc])
+    assert np.all(np.isinf(lb_k[sl])) and np.array_equal(lb_k[:nc], lb[:nc])
     _, lb_g, _ = linear_rows(prob, "unilateral,vertical_load_shape")
-    assert np.all(lb_g[nc:] == 0.0)
+    assert np.all(lb_g[sl] == 0.0) and np.all(np.isinf(lb_g[sl.stop:]))  # fore-aft rows not named
     assert "ground_wrench" in prob.chosen_blocks("vertical_load_shape")
-    off = dataclasses.replace(prob, settings=dataclasses.replace(prob.settings, vertical_load_peak_window=None))
-    assert vertical_load_shape_pairs(off) == [] and linear_rows(off)[0].shape[0] == nc
+    off = dataclasses.replace(prob, settings=dataclasses.replace(prob.settings, vertical_load_peak_window=(),
+                                                                 fore_aft_switch_window=()))
+    assert vertical_load_shape_pairs(off) == [] and fore_aft_shape_nodes(off) == []
+    assert linear_rows(off)[0].shape[0] == nc
 
 
 def test_vertical_load_peak_window_is_validated(tmp_path):
@@ -368,8 +371,40 @@ def test_vertical_load_peak_window_is_validated(tmp_path):
     from jog_prediction.resources import config_path
 
     cfg = yaml.safe_load(config_path("solver.yaml").read_text())
-    cfg["formulation"]["vertical_load_peak_window"] = [0.6, 0.4]
-    path = tmp_path / "solver.yaml"
-    path.write_text(yaml.safe_dump(cfg))
-    with pytest.raises(ValueError, match="vertical_load_peak_window"):
-        FormulationSettings.load(str(path))
+    for bad, match in (({"jog": [0.6, 0.4]}, "vertical_load_peak_window.jog"), ([0.35, 0.55], "map gaits")):
+        cfg["formulation"]["vertical_load_peak_window"] = bad
+        path = tmp_path / "solver.yaml"
+        path.write_text(yaml.safe_dump(cfg))
+        with pytest.raises(ValueError, match=match):
+            FormulationSettings.load(str(path))
+    # the shapes are jogging's: a walking plan gets none of these rows
+    assert FormulationSettings.load().shape_window("vertical_load_peak_window", "walk") is None
+    assert FormulationSettings.load().shape_window("fore_aft_switch_window", "walk") is None
+
+
+def test_fore_aft_shape_rows_brake_before_the_switch_window_and_propel_after(small_problem):
+    from jog_prediction.formulation.stride import fore_aft_shape_nodes, linear_rows, vertical_load_shape_pairs
+
+    prob = small_problem
+    brake, propel = prob.settings.shape_window("fore_aft_switch_window", "jog")
+    nodes = fore_aft_shape_nodes(prob)
+    assert {s for _, _, s in nodes} == {1, -1}
+    t = prob.node_times
+    for k, yaw, sign in nodes:
+        feet = prob.plan.stance_feet(t[k])
+        assert len(feet) == 1
+        hold = next(prob.plan.foothold(j) for j in range(-1, 3) if prob.plan.foothold(j).side == feet[0]
+                    and prob.plan.foothold(j).strike_time_s <= t[k] <= prob.plan.foothold(j).lift_off_time_s)
+        u = (t[k] - hold.strike_time_s) / (hold.lift_off_time_s - hold.strike_time_s)
+        assert (u < brake) if sign < 0 else (u > propel)
+        assert yaw == hold.yaw_rad
+    A, lb, ub = linear_rows(prob, "all")
+    first = A.shape[0] - len(nodes)  # after the continuity and vertical_load_shape rows
+    assert np.count_nonzero(A[first - len(vertical_load_shape_pairs(prob)):first, prob.n_variables:]) > 0
+    w = prob.lifted_columns(0)
+    x = np.random.default_rng(5).normal(size=prob.n_lifted_variables)
+    for r, (k, yaw, sign) in enumerate(nodes):
+        assert A[first + r] @ x == pytest.approx(sign * (np.cos(yaw) * x[w[k, 0]] + np.sin(yaw) * x[w[k, 1]]))
+    assert np.all(lb[first:] == 0.0) and np.all(np.isinf(ub[first:]))
+    _, lb_k, _ = linear_rows(prob, "kinematic")
+    assert np.all(np.isinf(lb_k[first:]))

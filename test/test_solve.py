@@ -195,16 +195,21 @@ def test_each_foot_carries_the_body_through_its_stance(solved):
         assert 0.35 <= loaded.mean() <= 0.65, f"stance {loaded.mean():.2f} of the stride"
 
 
-def test_fore_aft_grf_brakes_then_propels(solved):
+def test_fore_aft_grf_brakes_once_then_propels_once(solved):
+    """At every published sample of each stance (read from its strike, across t = 0 / T): the forces beyond
+    +-0.02 BW are braking ones first, then propulsive ones, with one change between them."""
     _, rec, _, _ = solved
     bw = rec.body_weight_n
-    for W in (np.asarray(rec.grf_left), np.asarray(rec.grf_right)):
-        stance = np.flatnonzero(W[:, 2] > 0.05 * bw)
+    for side, W in (("left", np.asarray(rec.grf_left)), ("right", np.asarray(rec.grf_right))):
+        loaded = W[:, 2] > 0.05 * bw
+        start = int(np.flatnonzero(~loaded)[-1]) + 1  # the sample after the last unloaded one: the strike
+        order = np.roll(np.arange(len(loaded)), -start)
+        stance = order[loaded[order]]
         fx = W[stance, 0] / bw
-        half = len(fx) // 2
-        assert fx[:half].min() < -0.02, "no braking in the first half of stance"
-        assert fx[half:].max() > 0.02, "no propulsion in the second half of stance"
-        assert np.argmin(fx) < np.argmax(fx)
+        signs = np.sign(fx[np.abs(fx) > 0.02])
+        runs = [int(v) for k, v in enumerate(signs) if k == 0 or v != signs[k - 1]]
+        assert runs == [-1, 1], f"{side} foot: fore-aft sign sequence {runs} over the stance"
+        assert fx.min() < -0.02 and fx.max() > 0.02
 
 
 def test_hip_and_knee_move_with_jogging_amplitude(solved):

@@ -32,9 +32,16 @@ class FormulationSettings:
     contact_roll_band_rad: float = 0.087
     single_support_min_fz_bw: float = 0.0
     min_load_transfer_clearance_s: float = 0.02
-    # The vertical load of a foot in single support rises until this fraction of its stance and falls from the
-    # second one on (the vertical_load_shape rows); None: no such rows
-    vertical_load_peak_window: tuple[float, float] | None = None
+    # Per gait: the vertical load of a foot in single support rises until the first fraction of its stance and
+    # falls from the second one on (the vertical_load_shape rows); a gait not listed has no such rows
+    vertical_load_peak_window: tuple[tuple[str, tuple[float, float]], ...] = ()
+    # Per gait: the stance foot's fore-aft force (along its sole) brakes (<= 0) before the first fraction of its
+    # stance and propels (>= 0) after the second (the fore_aft_shape rows)
+    fore_aft_switch_window: tuple[tuple[str, tuple[float, float]], ...] = ()
+
+    def shape_window(self, name: str, gait: str) -> tuple[float, float] | None:
+        """``vertical_load_peak_window`` or ``fore_aft_switch_window`` of ``gait`` (None: no rows)."""
+        return dict(getattr(self, name)).get(gait)
     torque_margin: float = 0.0
     friction_pyramid_mu: float = 0.7
     zmp_margin_m: float = 0.01
@@ -96,12 +103,20 @@ class FormulationSettings:
         if kwargs.get("reference_time_alignment", "events") not in ("events", "uniform"):
             raise ValueError("config/solver.yaml: reference_time_alignment must be 'events' or 'uniform', got "
                              f"{kwargs['reference_time_alignment']!r}")
-        if kwargs.get("vertical_load_peak_window") is not None:
-            win = tuple(float(v) for v in kwargs["vertical_load_peak_window"])
-            if len(win) != 2 or not 0.0 <= win[0] <= win[1] <= 1.0:
-                raise ValueError("config/solver.yaml: vertical_load_peak_window must be [a, b] with 0 <= a <= b <= 1, "
-                                 f"got {kwargs['vertical_load_peak_window']!r}")
-            kwargs["vertical_load_peak_window"] = win
+        for key in ("vertical_load_peak_window", "fore_aft_switch_window"):
+            if key not in kwargs:
+                continue
+            raw = kwargs[key] or {}
+            if not isinstance(raw, Mapping):
+                raise ValueError(f"config/solver.yaml: {key} must map gaits to [a, b], got {raw!r}")
+            windows = []
+            for gait, value in raw.items():
+                win = tuple(float(v) for v in value) if isinstance(value, (list, tuple)) else ()
+                if len(win) != 2 or not 0.0 <= win[0] <= win[1] <= 1.0:
+                    raise ValueError(f"config/solver.yaml: {key}.{gait} must be [a, b] with 0 <= a <= b <= 1, "
+                                     f"got {value!r}")
+                windows.append((str(gait), win))
+            kwargs[key] = tuple(sorted(windows))
         if "transfer_refinement_s" in kwargs:
             kwargs["transfer_refinement_s"] = tuple(float(v) for v in kwargs["transfer_refinement_s"])
         kwargs.update(ipopt=tuple(sorted(ipopt.items())), max_wall_time_s=wall,

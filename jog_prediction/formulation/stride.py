@@ -106,7 +106,7 @@ class NodeRows:
 
 KINEMATIC_BLOCKS = ("contact_height", "contact_velocity", "contact_position", "contact_roll")
 # Rows linear in x across nodes (after the node rows): the continuity rows are always bounded, these by name.
-LINEAR_BLOCKS = ("vertical_load_shape",)
+LINEAR_BLOCKS = ("vertical_load_shape", "fore_aft_shape")
 
 
 @dataclass(frozen=True, eq=False)
@@ -222,7 +222,7 @@ class StrideProblem:
         if unknown:
             raise ValueError(f"stage constraints: unknown blocks {sorted(unknown)}; known: {self.block_names()}")
         # w only means the motion's ground wrench where its defining rows hold
-        dyn = ({b for b, _ in self.groups[0].rows.blocks} | {"vertical_load_shape"}) - {"ground_wrench"}
+        dyn = ({b for b, _ in self.groups[0].rows.blocks} | set(LINEAR_BLOCKS)) - {"ground_wrench"}
         if dyn & set(chosen):
             chosen = tuple(chosen) + ("ground_wrench",)
         return chosen
@@ -594,29 +594,53 @@ def continuity_rows(problem: StrideProblem, P: ca.MX) -> tuple[ca.MX, np.ndarray
 def vertical_load_shape_pairs(problem: StrideProblem) -> list[tuple[int, int, int]]:
     """(node a, node b, sign) for consecutive dynamic nodes a < b of one foot's single support with
     sign * (F_z(b) - F_z(a)) >= 0: +1 while both lie before the first fraction of the foot's stance in
-    ``settings.vertical_load_peak_window`` (the load rises), -1 while both lie after the second (it falls).
+    ``settings.vertical_load_peak_window`` of the plan's gait (the load rises), -1 while both lie after the
+    second (it falls); none for a gait without a window (walking's vertical force has two humps).
 
     In single support the needed wrench w is the stance foot's, so these are rows on w_z alone. Why: every
     solve without them split each stance's vertical force into a loading and a push-off hump with a low of
     0.2-0.4 BW between them (docs/formulation.md, "Why two humps"), where jogging has one.
     """
-    window = problem.settings.vertical_load_peak_window
+    window = problem.settings.shape_window("vertical_load_peak_window", problem.plan.gait)
     if window is None:
         return []
-    plan, t = problem.plan, problem.node_times
     rise, fall = window
     pairs = []
-    for step in range(-1, 3):  # every foothold whose stance overlaps [0, T]
-        hold = plan.foothold(step)
-        start, end = hold.strike_time_s, hold.lift_off_time_s
-        own = [k for k, tk in enumerate(t) if start <= tk <= end and plan.stance_feet(tk) == (hold.side,)]
-        u = {k: (t[k] - start) / (end - start) for k in own}
+    for hold, own, u in _single_support_nodes(problem):
         for a, b in zip(own[:-1], own[1:]):
             if u[b] <= rise:
                 pairs.append((a, b, 1))
             elif u[a] >= fall:
                 pairs.append((a, b, -1))
     return sorted(set(pairs))
+
+
+def _single_support_nodes(problem: StrideProblem):
+    """(foothold, its single-support dynamic node indices in order, {node: fraction of its stance}) for every
+    foothold whose stance overlaps [0, T]."""
+    plan, t = problem.plan, problem.node_times
+    out = []
+    for step in range(-1, 3):
+        hold = plan.foothold(step)
+        start, end = hold.strike_time_s, hold.lift_off_time_s
+        own = [k for k, tk in enumerate(t) if start <= tk <= end and plan.stance_feet(tk) == (hold.side,)]
+        out.append((hold, own, {k: (t[k] - start) / (end - start) for k in own}))
+    return out
+
+
+def fore_aft_shape_nodes(problem: StrideProblem) -> list[tuple[int, float, int]]:
+    """(node, foot yaw, sign) with sign * (F . e_foot) >= 0 at that single-support node: -1 (braking) before the
+    first fraction of the gait's ``settings.fore_aft_switch_window`` of the foot's stance, +1 (propulsion) after
+    the second."""
+    window = problem.settings.shape_window("fore_aft_switch_window", problem.plan.gait)
+    if window is None:
+        return []
+    brake, propel = window
+    out = []
+    for hold, own, u in _single_support_nodes(problem):
+        out += [(k, hold.yaw_rad, -1) for k in own if u[k] < brake]
+        out += [(k, hold.yaw_rad, 1) for k in own if u[k] > propel]
+    return sorted(set(out))
 
 
 def linear_rows(problem: StrideProblem, constraints: str = "all") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -626,13 +650,20 @@ def linear_rows(problem: StrideProblem, constraints: str = "all") -> tuple[np.nd
     gc, lbc, ubc = continuity_rows(problem, ca.reshape(X, problem.basis.n_ctrl, NDOF))
     Gc = np.array(ca.densify(ca.Function("gc", [X], [ca.jacobian(gc, X)])(np.zeros(problem.n_variables))))
     pairs = vertical_load_shape_pairs(problem)
-    A = np.zeros((Gc.shape[0] + len(pairs), problem.n_lifted_variables))
-    A[:Gc.shape[0], :problem.n_variables] = Gc
-    wz = problem.lifted_columns(0)[:, 2]  # w = (force, moment) in BW: F_z
+    fore = fore_aft_shape_nodes(problem)
+    nc, ns = Gc.shape[0], len(pairs)
+    A = np.zeros((nc + ns + len(fore), problem.n_lifted_variables))
+    A[:nc, :problem.n_variables] = Gc
+    wcol = problem.lifted_columns(0)  # w = (force, moment) in BW
     for r, (a, b, sign) in enumerate(pairs):
-        A[Gc.shape[0] + r, wz[b]], A[Gc.shape[0] + r, wz[a]] = sign, -sign
+        A[nc + r, wcol[b, 2]], A[nc + r, wcol[a, 2]] = sign, -sign
+    for r, (k, yaw, sign) in enumerate(fore):
+        A[nc + ns + r, wcol[k, 0]], A[nc + ns + r, wcol[k, 1]] = sign * np.cos(yaw), sign * np.sin(yaw)
     chosen = problem.chosen_blocks(constraints)
-    on = chosen is None or "vertical_load_shape" in chosen
-    lb = np.concatenate([lbc, np.zeros(len(pairs)) if on else np.full(len(pairs), -np.inf)])
-    ub = np.concatenate([ubc, np.full(len(pairs), np.inf)])
+
+    def lower(name: str, n: int) -> np.ndarray:
+        return np.zeros(n) if chosen is None or name in chosen else np.full(n, -np.inf)
+
+    lb = np.concatenate([lbc, lower("vertical_load_shape", ns), lower("fore_aft_shape", len(fore))])
+    ub = np.concatenate([ubc, np.full(ns + len(fore), np.inf)])
     return A, lb, ub
