@@ -79,7 +79,9 @@ def predict(task: JogTask, progress: ProgressFn | None = None, sample_rate_hz: f
     settings = dataclasses.replace(settings, ipopt=tuple(sorted(ipopt.items())), max_wall_time_s=task.solver.max_time_s)
     T, v = plan.stride_time_s, plan.speed_mps
     problem = build_stride_problem(human, plan, plan_reference(reference, plan, settings), reference.tracked, settings)
-    warm = cache.load(problem) if cache is not None else None
+    warm = None
+    if cache is not None:
+        warm = cache.load(problem) or cache.load_nearest(problem)
     solution = solve_stride(problem, progress, max_wall_time_s=task.solver.max_time_s, warm=warm)
     summary = dataclasses.replace(solution.summary, task_id=task.id,
                                   extra={**solution.summary.extra, "step_length_m": plan.step_length_m,

@@ -12,7 +12,7 @@ from jog_prediction.gait.feet import FootLayout
 from jog_prediction.gait.plan import make_gait_plan
 from jog_prediction.model import Loads, build_human_model
 from jog_prediction.reference import load_reference_stride
-from jog_prediction.solver.solution_cache import SolutionCache, WarmStart, cache_root, problem_key
+from jog_prediction.solver.solution_cache import SolutionCache, WarmStart, cache_root, problem_key, structure_key
 
 
 def _problem(backpack_kg: float = 0.0, speed_mps: float = 2.0, **overrides):
@@ -58,3 +58,28 @@ def test_the_default_place_follows_the_environment(monkeypatch, tmp_path):
     monkeypatch.setenv("JOG_PREDICTION_CACHE", str(tmp_path))
     assert cache_root() == tmp_path / "solutions"
     assert SolutionCache().root == tmp_path / "solutions"
+
+
+def test_a_task_with_other_loads_starts_from_the_nearest_stored_loads(base, tmp_path):
+    cache = SolutionCache(tmp_path)
+    rng = np.random.default_rng(2)
+    unloaded = WarmStart(rng.normal(size=12), rng.normal(size=12), rng.normal(size=30))
+    heavy = WarmStart(rng.normal(size=12), rng.normal(size=12), rng.normal(size=30))
+    cache.store(base, unloaded)
+    cache.store(_problem(backpack_kg=36.29), heavy)
+    target = _problem(backpack_kg=10.0)
+    assert structure_key(target) == structure_key(base) and problem_key(target) != problem_key(base)
+    assert cache.load(target) is None  # not solved before ...
+    got = cache.load_nearest(target)  # ... but 0 kg is nearer than 36.29 kg
+    np.testing.assert_array_equal(got.x, unloaded.x)
+    assert got.origin == "backpack 0 kg, left hand 0 kg"
+    got = cache.load_nearest(_problem(backpack_kg=30.0))
+    np.testing.assert_array_equal(got.lam_g, heavy.lam_g)
+    assert "36.29" in got.origin
+    # another speed or grid is another problem layout: no start from these
+    assert structure_key(_problem(speed_mps=2.2)) != structure_key(base)
+    assert cache.load_nearest(_problem(speed_mps=2.2)) is None
+    assert cache.load_nearest(_problem(nodes=5)) is None
+    # a file of the old format (no structure) is skipped, not an error
+    np.savez(tmp_path / "stride_old.npz", x=unloaded.x, lam_x=unloaded.lam_x, lam_g=unloaded.lam_g)
+    assert cache.load_nearest(target) is not None

@@ -131,8 +131,9 @@ def solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
     A stage with its own ``nodes`` runs on that time grid (the same control points): the first stages
     converge on a coarse grid, the last one holds the dynamic constraints densely between them.
 
-    ``warm``: the final primal-dual point of an earlier solve of the same problem (``solution_cache``): only
-    the last stage runs, from there; if it does not converge, the full staged solve follows.
+    ``warm``: the final primal-dual point of an earlier solve of the same problem, or of one with other loads
+    (``solution_cache``): only the last stage runs, from there; if it does not converge, the full staged solve
+    follows.
     """
     t_setup = time.perf_counter()
     budget = float(max_wall_time_s or problem.settings.max_wall_time_s)
@@ -170,7 +171,8 @@ def solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
     if warm is not None:
         last = instance_for(stage_list[-1])
         if (warm.x.size, warm.lam_x.size, warm.lam_g.size) == (last.nlp.nx, last.nlp.nx, last.nlp.ng_full):
-            stage_list = (dataclasses.replace(stage_list[-1], name=stage_list[-1].name + FROM_CACHE),)
+            suffix = FROM_CACHE if not warm.origin else f" (from the cached solution with {warm.origin})"
+            stage_list = (dataclasses.replace(stage_list[-1], name=stage_list[-1].name + suffix),)
             start = warm
     inst = instance_for(stage_list[0])
     setup_s = time.perf_counter() - t_setup

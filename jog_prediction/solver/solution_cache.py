@@ -7,6 +7,12 @@ functions' expression graphs and the initial guess. Another solve with the same 
 (every constraint at its real limit) from there; IPOPT still runs and its result is still checked (the
 pipeline audits every solution). A start that does not converge falls back to the full staged solve.
 
+A task not solved before but differing from a stored one only in its loads (backpack, hand: the thesis's load
+studies) starts the same way from the stored solution with the nearest loads (``load_nearest``): the
+variables, rows and time grid are the same, only the masses differ. (From the unloaded thesis task, the 40 lb
+backpack's last stage converged in 44 iterations; a 10 % faster speed moves the time grid, and its start
+from the 2 m/s solution was slower than a fresh solve, so other changes start fresh.)
+
 Where: ``$JOG_PREDICTION_CACHE/solutions`` (default ``~/.cache/jog_prediction/solutions``), one ``.npz`` per
 key, written to a temporary name and renamed (concurrent solves never read half a file).
 """
@@ -23,7 +29,7 @@ import numpy as np
 
 from ..formulation.stride import StrideProblem
 
-FORMAT = 1  # bump when the stored arrays change meaning
+FORMAT = 2  # bump when the stored arrays change meaning
 
 
 @dataclass(frozen=True)
@@ -34,6 +40,7 @@ class WarmStart:
     x: np.ndarray
     lam_x: np.ndarray
     lam_g: np.ndarray
+    origin: str = ""  # "": this very problem's; else what the stored one differs in (e.g. "loads 0 / 0 kg")
 
 
 def cache_root() -> Path:
@@ -54,6 +61,26 @@ def problem_key(problem: StrideProblem) -> str:
     for group in problem.groups:
         h.update(group.function.serialize().encode())
     return h.hexdigest()[:32]
+
+
+def structure_key(problem: StrideProblem) -> str:
+    """A hash of the problem without its loads: equal keys, the same variables, rows and time grid (the
+    subject, plan, settings, reference and bounds equal), so one's solution is a start for the other."""
+    h = hashlib.sha256()
+    settings = dataclasses.replace(problem.settings, max_wall_time_s=0.0)
+    for part in (f"format {FORMAT}", repr(problem.human.subject), repr(problem.human.dof_names), repr(problem.plan),
+                 repr(settings)):
+        h.update(part.encode())
+        h.update(b"\0")
+    for arr in (problem.tracking_reference, problem.tracking_times, problem.x0, problem.lbx, problem.ubx):
+        h.update(np.ascontiguousarray(arr, dtype=float).tobytes())
+    for group in problem.groups:
+        h.update(f"{group.name} {group.rows.blocks} {group.times.size}".encode())
+    return h.hexdigest()[:32]
+
+
+def _loads(problem: StrideProblem) -> np.ndarray:
+    return np.array([problem.human.loads.backpack_kg, problem.human.loads.left_hand_kg])
 
 
 class SolutionCache:
@@ -77,10 +104,30 @@ class SolutionCache:
         fd, tmp = tempfile.mkstemp(dir=self.root, suffix=".npz.tmp")
         try:
             with os.fdopen(fd, "wb") as fh:
-                np.savez(fh, x=warm.x, lam_x=warm.lam_x, lam_g=warm.lam_g)
+                np.savez(fh, x=warm.x, lam_x=warm.lam_x, lam_g=warm.lam_g,
+                         structure=np.array(structure_key(problem)), loads_kg=_loads(problem))
             os.replace(tmp, path)
         except BaseException:
             if os.path.exists(tmp):
                 os.unlink(tmp)
             raise
         return path
+
+    def load_nearest(self, problem: StrideProblem) -> WarmStart | None:
+        """The stored solution of the same problem with the nearest loads (sum of |mass differences|), or None."""
+        want, loads = structure_key(problem), _loads(problem)
+        best, best_d = None, np.inf
+        for path in sorted(self.root.glob("stride_*.npz")):
+            try:
+                with np.load(path) as data:
+                    if str(data["structure"]) != want:
+                        continue
+                    other = np.array(data["loads_kg"], dtype=float)
+                    d = float(np.abs(other - loads).sum())
+                    if d < best_d:
+                        best_d = d
+                        best = WarmStart(np.array(data["x"]), np.array(data["lam_x"]), np.array(data["lam_g"]),
+                                         origin=f"backpack {other[0]:g} kg, left hand {other[1]:g} kg")
+            except (OSError, KeyError, ValueError):
+                continue  # unreadable or of an older format: not a start
+        return best

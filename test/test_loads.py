@@ -1,0 +1,63 @@
+"""Cause and effect of a backpack (thesis ch. 3.3 / 4.3 load studies): the 40 lb case solved through the CLI
+from the session's unloaded solve (the cache's nearest-load start), then compared with it.
+
+The unloaded motion is the session's one full solve (conftest.py ``solved``); the loaded one runs only the last
+stage, from the unloaded solution (solver/solution_cache.py ``load_nearest``): a real IPOPT run whose bag is
+audited like any other.
+"""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from jog_msgs_py.task import thesis_task_path
+from jog_prediction.analysis.audit import audit_motion
+from jog_prediction.bag import read_motion
+
+BIN = Path(sys.executable).parent
+BACKPACK_40LB_KG = 18.14
+
+
+@pytest.fixture(scope="module")
+def loaded(solved, tmp_path_factory):
+    out = tmp_path_factory.mktemp("backpack")
+    proc = subprocess.run([str(BIN / "jog-predict"), "solve", str(thesis_task_path()), "--out", str(out),
+                           "--set", f"loads.backpack_kg={BACKPACK_40LB_KG}", "--set", "id=backpack_40lb"],
+                          capture_output=True, text=True, timeout=3600, cwd=out)
+    summary = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert proc.returncode == 0 and summary["success"], (
+        f"the 40 lb task did not solve: {summary.get('message')}\n{proc.stderr[-3000:]}")
+    return summary, read_motion(out / "backpack_40lb"), proc.stderr
+
+
+def test_the_loaded_task_starts_from_the_unloaded_solution_and_passes_the_audit(loaded):
+    _, motion, stderr = loaded
+    assert "from the cached solution with backpack 0 kg, left hand 0 kg" in stderr
+    report = audit_motion(motion, periodicity="stride")
+    assert report.passed, report.text()
+
+
+def _spine_flexion_deg(motion) -> np.ndarray:
+    """Sum over the four spine levels of flexion (the model's ExtensionFlexion is + for extension)."""
+    cols = [motion.dof_names.index(f"{level}_ExtensionFlexion")
+            for level in ("SpineLow", "SpineMidLow", "SpineMidHigh", "SpineHigh")]
+    return -np.degrees(np.asarray(motion.q)[:, cols].sum(axis=1))
+
+
+def test_peak_vertical_grf_and_spine_flexion_grow_with_the_backpack(solved, loaded):
+    _, base, _, _ = solved
+    _, heavy, _ = loaded
+    bw = base.body_weight_n  # the subject's weight: the load adds to the force, not to the unit
+    assert heavy.body_weight_n == pytest.approx(bw)
+    for side in ("left", "right"):
+        f0 = np.asarray(getattr(base, f"grf_{side}"))[:, 2].max() / bw
+        f1 = np.asarray(getattr(heavy, f"grf_{side}"))[:, 2].max() / bw
+        # the 18.14 kg load is 22 % of the body mass: the stance foot carries it
+        assert f1 > f0 + 0.1, f"{side} peak vertical GRF {f0:.2f} -> {f1:.2f} BW"
+    s0, s1 = _spine_flexion_deg(base).mean(), _spine_flexion_deg(heavy).mean()
+    assert s1 > s0, f"mean spine flexion {s0:.1f} -> {s1:.1f} deg"
