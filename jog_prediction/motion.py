@@ -7,6 +7,7 @@ forces the ground reaction wrenches leave unbalanced: ~0 for a physically consis
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -44,6 +45,38 @@ class SolveSummary:
     extra: dict[str, Any] = field(default_factory=dict)  # gait plan numbers etc., JSON-serialisable
 
 
+@dataclass(frozen=True)
+class StrideTurn:
+    """How one stride on a curved path (cw / ccw) ends: as it began, rotated about +z by
+    ``heading_change_rad`` (2 theta turn, the stride's change of heading) about ``turn_centre_xy_m``.
+
+    The continuity rows of the formulation and the audit's periodicity check both read the stride's end
+    through this one rotation (docs/formulation.md, "Curved paths").
+    """
+
+    heading_change_rad: float
+    turn_centre_xy_m: tuple[float, float]
+
+    def rotation(self) -> np.ndarray:
+        """(2, 2) rotation of the horizontal plane by the heading change."""
+        c, s = math.cos(self.heading_change_rad), math.sin(self.heading_change_rad)
+        return np.array([[c, -s], [s, c]])
+
+    def end_point(self, xy: np.ndarray) -> np.ndarray:
+        """Where a start point (x, y) lies at the stride's end: rotated about the turn centre."""
+        c = np.asarray(self.turn_centre_xy_m, dtype=float)
+        return c + self.rotation() @ (np.asarray(xy, dtype=float) - c)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"heading_change_rad": float(self.heading_change_rad),
+                "turn_centre_xy_m": [float(x) for x in self.turn_centre_xy_m]}
+
+    @classmethod
+    def from_dict(cls, data: Any) -> "StrideTurn":
+        c = data["turn_centre_xy_m"]
+        return cls(float(data["heading_change_rad"]), (float(c[0]), float(c[1])))
+
+
 class TimeGrid:
     """Duration and rate of anything with a ``time_s`` sample grid (a Motion, a motion read from a bag)."""
 
@@ -75,6 +108,7 @@ class Motion(TimeGrid):
     urdf: str  # the exact model solved (subject and loads included)
     body_weight_n: float  # subject's weight (GRFs are reported in multiples of it)
     summary: SolveSummary
+    stride_turn: StrideTurn | None = None  # a curved path's end rotation; None: straight (ends equal)
 
     def __post_init__(self) -> None:
         n = len(self.time_s)

@@ -298,3 +298,15 @@ def test_topics_and_qos_profiles():
         assert p.durability == (DurabilityPolicy.TRANSIENT_LOCAL if t.name in LATCHED
                                 else DurabilityPolicy.VOLATILE)
         assert p.depth == t.qos.depth
+
+
+def test_a_curved_strides_end_rotation_travels_in_the_bag(motion, tmp_path):
+    """The audit's periodicity check of a curved path needs the stride's end rotation: custom_data carries it."""
+    import dataclasses
+
+    from jog_prediction.motion import StrideTurn
+
+    turn = StrideTurn(0.9384522534690698, (0.0, 1.5))
+    path = write_motion_bag(dataclasses.replace(motion, stride_turn=turn), tmp_path, T0_NS)
+    assert read_motion(path).stride_turn == turn
+    assert read_motion(write_motion_bag(motion, tmp_path / "straight", T0_NS)).stride_turn is None

@@ -18,8 +18,8 @@ import yaml
 
 from jog_msgs_py import topics as T
 
-from ..motion import TimeGrid
-from .writer import FORMAT_KEY, message_class
+from ..motion import StrideTurn, TimeGrid
+from .writer import FORMAT_KEY, STRIDE_TURN_KEY, message_class
 
 
 class BagFormatError(ValueError):
@@ -184,6 +184,7 @@ class RecordedMotion(TimeGrid):
     start_stamp_ns: int
     body_weight_n: float | None  # from the bag's custom_data (None for a bag that does not record it)
     path: Path
+    stride_turn: StrideTurn | None = None  # a curved path's end rotation (custom_data); None: straight
 
 
 _REQUIRED = (T.ROBOT_DESCRIPTION, T.TRAJECTORY, T.RESULT, T.JOINT_STATES, T.GRF_LEFT, T.GRF_RIGHT, T.ZMP)
@@ -236,12 +237,19 @@ def read_motion(path: str | os.PathLike[str]) -> RecordedMotion:
 
     custom = data.custom_data
     bw = custom.get("jog_prediction.body_weight_n")
+    turn = None
+    if STRIDE_TURN_KEY in custom:
+        try:
+            turn = StrideTurn.from_dict(json.loads(custom[STRIDE_TURN_KEY]))
+        except (json.JSONDecodeError, KeyError, TypeError, ValueError, IndexError) as exc:
+            raise BagFormatError(f"{data.path}: custom_data {STRIDE_TURN_KEY} is not a stride turn: {exc}") from None
     return RecordedMotion(
         task_id=custom.get("jog_prediction.task_id", data.path.name),
         dof_names=traj["dof_names"], time_s=traj["time_s"], q=traj["q"], qd=traj["qd"], qdd=traj["qdd"],
         tau=traj["tau"], grf_left=grf(T.GRF_LEFT), grf_right=grf(T.GRF_RIGHT), zmp=zmp,
         urdf=_last(data, T.ROBOT_DESCRIPTION).data, result=result, status_events=events,
-        start_stamp_ns=t0, body_weight_n=float(bw) if bw is not None else None, path=data.path)
+        start_stamp_ns=t0, body_weight_n=float(bw) if bw is not None else None, path=data.path,
+        stride_turn=turn)
 
 
 def is_motion_bag(path: str | os.PathLike[str]) -> bool:

@@ -42,6 +42,7 @@ METADATA_VERSION = 9  # what Jazzy's rosbag2_storage writes (BagMetadata::versio
 ROS_DISTRO = "jazzy"
 STORAGE_ID = "mcap"
 FORMAT_KEY = "jog_prediction.bag_format"  # custom_data marker: "this is one of our bags"
+STRIDE_TURN_KEY = "jog_prediction.stride_turn"  # JSON of motion.StrideTurn; absent on a straight path
 FORMAT_VERSION = "1"
 
 _BAG_ID = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_-]{0,63}")
@@ -457,6 +458,9 @@ def write_motion_bag(motion, bag_dir: str | os.PathLike[str], start_stamp_ns: in
     custom = {FORMAT_KEY: FORMAT_VERSION, "jog_prediction.task_id": motion.task_id,
               "jog_prediction.start_stamp_ns": str(t0), "jog_prediction.sample_rate_hz": repr(rate),
               "jog_prediction.body_weight_n": repr(float(motion.body_weight_n))}
+    turn = getattr(motion, "stride_turn", None)
+    if turn is not None:  # what the audit's periodicity check needs of a curved path (the task is not stored)
+        custom[STRIDE_TURN_KEY] = json.dumps(turn.to_dict())
     with BagWriter(bag_dir, bag_id, overwrite=overwrite, custom_data=custom) as w:
         for topic in T.BAG_TOPICS:
             w.add_topic(topic)
