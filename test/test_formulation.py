@@ -73,6 +73,16 @@ def test_node_parameters_follow_the_gait_plan(small_problem):
 
 
 @pytest.fixture(scope="module")
+def curved_problem():
+    """The small problem on the counter-clockwise circle (thesis ch. 5.2)."""
+    human = build_human_model()
+    plan = make_gait_plan(path="ccw", foot_layout=FootLayout.from_model(human))
+    ref = load_reference_stride(human)
+    settings = FormulationSettings.load(overrides={"nodes": 4, "control_points": 9, "kinematic_rate_hz": 50.0})
+    return build_stride_problem(human, plan, plan_reference(ref, plan, settings), ref.tracked, settings)
+
+
+@pytest.fixture(scope="module")
 def mean_free_problem(small_problem):
     """The small problem with the pelvis height tracked about its mean (its shape, not its level)."""
     import dataclasses
@@ -115,7 +125,7 @@ def dataclasses_replace_weights(problem, extra):
         problem.settings, tracking_dof_weights=tuple(weights.items()), tracking_mean_free_dofs=()))
 
 
-@pytest.mark.parametrize("variant", ["small_problem", "mean_free_problem"])
+@pytest.mark.parametrize("variant", ["small_problem", "mean_free_problem", "curved_problem"])
 def test_hand_assembled_derivatives_equal_casadi_ad(variant, request):
     small_problem = request.getfixturevalue(variant)
     nlp = StrideNLP(small_problem)
@@ -373,3 +383,128 @@ def test_vertical_load_peak_window_is_validated(tmp_path):
     path.write_text(yaml.safe_dump(cfg))
     with pytest.raises(ValueError, match="vertical_load_peak_window"):
         FormulationSettings.load(str(path))
+
+
+def _continuity_values(problem, P):
+    from jog_prediction.formulation.stride import continuity_rows
+
+    X = ca.MX.sym("P", problem.basis.n_ctrl, P.shape[1])
+    g, lb, ub = continuity_rows(problem, X)
+    return np.array(ca.Function("g", [X], [g])(P)).ravel(), lb, ub
+
+
+def test_straight_continuity_rows_are_eq_4_8(small_problem):
+    from jog_prediction.model.joints import DOF_INDEX, NDOF
+
+    P = np.random.default_rng(5).normal(size=(small_problem.basis.n_ctrl, NDOF))
+    g, lb, ub = _continuity_values(small_problem, P)
+    T = small_problem.basis.duration_s
+    q, qd, qdd = small_problem.basis.evaluate(P, np.array([0.0, T]))
+    keep = [i for i in range(NDOF) if i != DOF_INDEX["GT1"]]
+    eps = small_problem.settings.acceleration_continuity_epsilon
+    assert np.allclose(g, np.concatenate([q[0, keep] - q[1, keep], qd[0] - qd[1], qdd[0] - qdd[1]]), atol=1e-12)
+    assert np.array_equal(lb, np.concatenate([np.zeros(54 + 55), -eps * np.ones(55)]))
+    assert np.array_equal(ub, np.concatenate([np.zeros(54 + 55), eps * np.ones(55)]))
+
+
+def test_curved_continuity_rows_rotate_the_start_about_the_turn_centre(curved_problem):
+    """Thesis ch. 5 (eq. 5.11 for a stride that turns): on the ccw circle (R = 1.5 m, heading 0, centre at
+    (0, 1.5)) GR1(T) = GR1(0) + 2 theta, the pelvis's horizontal position / velocity / acceleration at T are
+    those at 0 rotated by 2 theta about the centre; every other row is the straight path's."""
+    import math
+
+    from jog_prediction.model.joints import DOF_INDEX, NDOF
+
+    plan = curved_problem.plan
+    theta = 2.0 * math.asin(plan.step_length_m / (2.0 * 1.5))  # eq. 5.2, by hand
+    d = 2.0 * theta  # the stride's heading change, ccw positive
+    R = np.array([[math.cos(d), -math.sin(d)], [math.sin(d), math.cos(d)]])
+    c = np.array([0.0, 1.5])
+    P = np.random.default_rng(6).normal(size=(curved_problem.basis.n_ctrl, NDOF))
+    g, lb, ub = _continuity_values(curved_problem, P)
+    T = curved_problem.basis.duration_s
+    q, qd, qdd = curved_problem.basis.evaluate(P, np.array([0.0, T]))
+    i1, i2, iy = DOF_INDEX["GT1"], DOF_INDEX["GT2"], DOF_INDEX["GR1"]
+    keep_q = [i for i in range(NDOF) if i not in (i1, i2)]
+    xy = [i1, i2]
+    expected = np.concatenate([q[0, keep_q] - q[1, keep_q], qd[0, keep_q] - qd[1, keep_q],
+                               qdd[0, keep_q] - qdd[1, keep_q], R @ q[0, xy] - q[1, xy],
+                               R @ qd[0, xy] - qd[1, xy], R @ qdd[0, xy] - qdd[1, xy]])
+    assert g.shape == expected.shape == (53 + 53 + 53 + 6,)
+    assert np.allclose(g, expected, atol=1e-12)
+    eps = curved_problem.settings.acceleration_continuity_epsilon
+    rq = keep_q.index(iy)
+    assert lb[rq] == ub[rq] == pytest.approx(-d, abs=1e-12)  # q(0) - q(T) = -2 theta
+    others = np.delete(np.arange(53), rq)
+    assert np.all(lb[others] == 0.0) and np.all(ub[others] == 0.0)
+    assert np.all(lb[53:106] == 0.0) and np.all(ub[53:106] == 0.0)
+    assert np.all(lb[106:159] == -eps) and np.all(ub[106:159] == eps)
+    shift = R @ c - c  # = (-1.5 sin 2 theta, 1.5 cos 2 theta - 1.5)
+    assert np.allclose(lb[159:161], shift, atol=1e-12) and np.allclose(ub[159:161], shift, atol=1e-12)
+    assert np.allclose(lb[161:], [0, 0, -eps, -eps]) and np.allclose(ub[161:], [0, 0, eps, eps])
+
+
+def test_curved_initial_guess_meets_the_curved_continuity(curved_problem):
+    """periodic_fit with the plan's end rotation: the fitted reference satisfies the curved rows exactly
+    (before the clip into the joint limits), and the bent reference itself ends rotated onto its start."""
+    from jog_prediction.formulation.stride import periodic_fit, stride_turn
+    from jog_prediction.model.joints import DOF_INDEX, NDOF
+
+    plan = curved_problem.plan
+    T = plan.stride_time_s
+    ref = load_reference_stride(curved_problem.human)
+    fn = plan_reference(ref, plan, curved_problem.settings)
+    turn = stride_turn(plan)
+    t = np.linspace(0.0, T, 8 * curved_problem.basis.n_ctrl)
+    P = periodic_fit(curved_problem.basis, t, fn(t), turn)
+    g, lb, ub = _continuity_values(curved_problem, P)
+    assert np.all(g >= lb - 1e-9) and np.all(g <= ub + 1e-9)
+    q = fn(np.array([0.0, T]))
+    i1, i2, iy = DOF_INDEX["GT1"], DOF_INDEX["GT2"], DOF_INDEX["GR1"]
+    assert np.allclose(q[1, [i1, i2]], turn.end_point(q[0, [i1, i2]]), atol=1e-9)
+    assert q[1, iy] - q[0, iy] == pytest.approx(2.0 * plan.theta_rad, abs=1e-9)
+    others = [i for i in range(NDOF) if i not in (i1, i2, iy)]
+    assert np.allclose(q[1, others], q[0, others], atol=1e-9)
+
+
+def test_curved_reference_follows_the_path(curved_problem):
+    """The pelvis reference is the path point at the distance travelled s (GT1 of the straight reference)
+    plus the sway GT2 along the path's left normal there; its yaw is the path's heading at s plus the trial's."""
+    from jog_prediction.formulation.stride import _bend_along_path
+    from jog_prediction.model.joints import DOF_INDEX, NDOF
+
+    plan = curved_problem.plan
+    i1, i2, iy = DOF_INDEX["GT1"], DOF_INDEX["GT2"], DOF_INDEX["GR1"]
+    rng = np.random.default_rng(7)
+    q = rng.normal(size=(7, NDOF))
+    q[:, i1] = np.linspace(-0.4, 1.0, 7)  # s (m along the arc)
+    q[:, i2] = rng.uniform(-0.03, 0.03, 7)  # sway (m, left)
+    bent = _bend_along_path(q, plan)
+    c = np.array(plan.turn_centre_xy_m)
+    assert np.allclose(c, [0.0, 1.5])
+    r = np.linalg.norm(bent[:, [i1, i2]] - c, axis=1)
+    assert np.allclose(r, 1.5 - q[:, i2], atol=1e-12)  # ccw: the left normal points at the centre
+    ang = np.arctan2(bent[:, i2] - c[1], bent[:, i1] - c[0])
+    assert np.allclose(ang, -np.pi / 2 + q[:, i1] / 1.5, atol=1e-12)  # s / R round from the start
+    assert np.allclose(bent[:, iy] - q[:, iy], q[:, i1] / 1.5, atol=1e-12)  # heading at s (start: 0)
+    others = [i for i in range(NDOF) if i not in (i1, i2, iy)]
+    assert np.array_equal(bent[:, others], q[:, others])
+    # zero sway: the path itself (GaitPlan.path_xy_at) where s = v t
+    t = np.linspace(0.0, plan.stride_time_s, 5)
+    on = np.zeros((5, NDOF))
+    on[:, i1] = plan.speed_mps * t
+    on = _bend_along_path(on, plan)
+    assert np.allclose(on[:, [i1, i2]], [plan.path_xy_at(x) for x in t], atol=1e-12)
+    assert np.allclose(on[:, iy], [plan.heading_at(x) for x in t], atol=1e-12)
+
+
+def test_the_support_region_turns_with_the_stance_foot(curved_problem, small_problem):
+    plan = curved_problem.plan
+    s = curved_problem.settings
+    for t in (0.25 * plan.stride_time_s, 0.75 * plan.stride_time_s):
+        p = node_parameters(plan, t, s)
+        (hold,) = plan.stance_footholds(t)
+        assert np.allclose(p[8:10], [np.cos(hold.yaw_rad), np.sin(hold.yaw_rad)])
+    assert abs(plan.foothold(1).yaw_rad) > 0.4  # the right foot is 27 deg round
+    p = node_parameters(small_problem.plan, 0.75 * small_problem.plan.stride_time_s, s)
+    assert np.array_equal(p[8:10], [1.0, 0.0])  # the straight path's axis: the heading

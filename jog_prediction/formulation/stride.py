@@ -38,6 +38,7 @@ from ..dynamics.symbolic import SymbolicModel
 from ..gait.plan import GaitPlan
 from ..model.builder import HumanModel
 from ..model.joints import DOF_INDEX, NDOF
+from ..motion import StrideTurn
 from ..reference.alignment import ContactTiming, EventAlignment
 from ..model.limits import StrengthModel, TorqueLimits, load_strength_model, load_torque_limits
 from .bspline import BSplineBasis
@@ -269,7 +270,13 @@ def node_parameters(plan: GaitPlan, t: float, settings: FormulationSettings) -> 
     cR = centres.get("right", np.zeros(2))
     is_double = 1.0 if len(feet) == 2 else 0.0
     left_share = 1.0 if feet == ("left",) else 0.0
-    e = np.array([np.cos(plan.heading_rad), np.sin(plan.heading_rad)])
+    # The support rectangle's long axis: the stance foot's yaw (on a curve each foot is yawed by theta from
+    # the last; in double support the bisector of the two feet). The straight path's feet all point along
+    # the heading, and keep exactly that axis.
+    yaw = plan.heading_rad
+    if plan.turn != 0 and feet:
+        yaw = float(np.mean([fh.yaw_rad for fh in plan.stance_footholds(t)]))
+    e = np.array([np.cos(yaw), np.sin(yaw)])
     e_perp = np.array([-e[1], e[0]])
     if pos:
         xy = np.array(list(pos.values()))
@@ -488,11 +495,21 @@ def plan_reference(reference, plan: GaitPlan, settings: FormulationSettings) -> 
 
     x0 puts the pelvis over the centre of the first left foothold's contact points at the middle of that
     stance, where a runner's pelvis passes over the foot; with GT1 tracked, 0 (the pelvis over the foot at
-    the strike) would pull the body 0.35 m ahead of where the footholds let it be. Straight paths along +x
-    only: the reference has no heading (the formulation supports no other path yet).
+    the strike) would pull the body 0.35 m ahead of where the footholds let it be.
+
+    On a curved path (cw / ccw) the trial's straight jog is bent along the circle: GT1 - as above - is the
+    distance s travelled along the arc, the pelvis (GT1, GT2) is the path point at s plus the trial's
+    lateral sway GT2 along the path's left normal there, and GR1 is the path's heading at s plus the trial's
+    yaw. The heading is the tangent's at the pelvis's own path point, not heading_at(t): at the middle of a
+    stance the pelvis is over the stance foot, whose yaw is the tangent's there, while heading_at(t) equals
+    the feet's yaw at their strikes, 0.26 rad (v t_mid / R) further round. Both change by 2 theta over the
+    stride, so either meets the curved continuity; the straight path's reference is unchanged (+x only).
     """
     first = plan.foothold(0)
     centre_x = float(np.mean([p.x_m for p in first.points]))
+    if plan.turn != 0:  # the distance along the path: the start tangent's, where foothold 0 stands
+        centre_x = float(np.mean([p.x_m * np.cos(plan.heading_rad) + p.y_m * np.sin(plan.heading_rad)
+                                  for p in first.points]))
     t_mid = 0.5 * (first.strike_time_s + first.lift_off_time_s)
     T, v = plan.stride_time_s, plan.speed_mps
     x0 = centre_x - v * t_mid
@@ -503,7 +520,35 @@ def plan_reference(reference, plan: GaitPlan, settings: FormulationSettings) -> 
         plan_timing = ContactTiming(second.strike_time_s / T, (first.lift_off_time_s - first.strike_time_s) / T,
                                     (second.lift_off_time_s - second.strike_time_s) / T)
         alignment = EventAlignment(reference.contact_timing, plan_timing)
-    return lambda t: reference.at_time(t, T, v, gt1_offset_m=x0, keep_surge=keep, alignment=alignment)
+    if plan.turn == 0:
+        return lambda t: reference.at_time(t, T, v, gt1_offset_m=x0, keep_surge=keep, alignment=alignment)
+    return lambda t: _bend_along_path(reference.at_time(t, T, v, gt1_offset_m=x0, keep_surge=keep,
+                                                        alignment=alignment), plan)
+
+
+def _bend_along_path(q: np.ndarray, plan: GaitPlan) -> np.ndarray:
+    """The straight reference q (GT1: distance along the path, GT2: lateral sway, GR1: yaw relative to the
+    path) on the plan's circle: world GT1, GT2, GR1 (see plan_reference)."""
+    q = np.array(q, dtype=float, copy=True)
+    i1, i2, iy = DOF_INDEX["GT1"], DOF_INDEX["GT2"], DOF_INDEX["GR1"]
+    s, lateral = q[..., i1], q[..., i2]
+    heading = plan.heading_rad + plan.turn * s / plan.radius_m
+    c = np.asarray(plan.turn_centre_xy_m, dtype=float)
+    # the circle through the origin (the path's start) about c: the start's offset from c rotated by s / R
+    r0 = -c
+    ca_, sa_ = np.cos(heading - plan.heading_rad), np.sin(heading - plan.heading_rad)
+    x = c[0] + ca_ * r0[0] - sa_ * r0[1] - lateral * np.sin(heading)
+    y = c[1] + sa_ * r0[0] + ca_ * r0[1] + lateral * np.cos(heading)
+    q[..., i1], q[..., i2] = x, y
+    q[..., iy] = q[..., iy] + heading
+    return q
+
+
+def stride_turn(plan: GaitPlan) -> StrideTurn | None:
+    """The end rotation of a stride on the plan's curve (2 theta about the turn centre); None when straight."""
+    if plan.turn == 0:
+        return None
+    return StrideTurn(2.0 * plan.theta_rad, plan.turn_centre_xy_m)
 
 
 def with_nodes(problem: StrideProblem, nodes: int) -> StrideProblem:
@@ -546,7 +591,7 @@ def build_stride_problem(human: HumanModel, plan: GaitPlan, reference: Reference
     ref_track = np.asarray(reference(quad.times_s), dtype=float)
     # initial guess: the reference fitted by the spline with the stride's continuity, clipped into the limits
     t_fit = np.linspace(0.0, T, 8 * n)
-    P0 = periodic_fit(basis, t_fit, np.asarray(reference(t_fit), dtype=float))
+    P0 = periodic_fit(basis, t_fit, np.asarray(reference(t_fit), dtype=float), stride_turn(plan))
     x0 = np.clip(P0.T.reshape(-1), lbx, ubx)
     return StrideProblem(
         human=human, plan=plan, settings=settings, basis=basis, groups=groups, sample_function=sample_fn,
@@ -556,11 +601,14 @@ def build_stride_problem(human: HumanModel, plan: GaitPlan, reference: Reference
     )
 
 
-def periodic_fit(basis: BSplineBasis, t: np.ndarray, y: np.ndarray) -> np.ndarray:
+def periodic_fit(basis: BSplineBasis, t: np.ndarray, y: np.ndarray,
+                 turn: StrideTurn | None = None) -> np.ndarray:
     """Least-squares control points (n_ctrl, 55) for y(t) with q, q', q'' equal at both ends (q of GT1 free).
 
     A plain fit of the clamped spline leaves end accelerations of a few hundred rad/s^2 that differ between
     t = 0 and T: the first stage then spent most of its iterations on the continuity rows alone.
+    ``turn``: a curved stride's end rotation; the fit then meets the curved continuity rows exactly as
+    ``continuity_rows`` writes them (GR1 gains the heading change, the pelvis's horizontal motion rotates).
     """
     T = basis.duration_s
     B = basis.matrices(np.asarray(t, dtype=float))[0]
@@ -568,26 +616,83 @@ def periodic_fit(basis: BSplineBasis, t: np.ndarray, y: np.ndarray) -> np.ndarra
     C_all = np.stack([E0[0] - E0[1], E1[0] - E1[1], E2[0] - E2[1]])
     n = basis.n_ctrl
     P = np.zeros((n, y.shape[1]))
+    coupled = () if turn is None else (DOF_INDEX["GT1"], DOF_INDEX["GT2"])
     for d in range(y.shape[1]):
+        if d in coupled:
+            continue
         C = C_all[1:] if d == DOF_INDEX["GT1"] else C_all
+        rhs_c = np.zeros(len(C))
+        if turn is not None and d == DOF_INDEX["GR1"]:
+            rhs_c[0] = -turn.heading_change_rad  # q(0) - q(T) = -2 theta turn
         K = np.block([[B.T @ B, C.T], [C, np.zeros((len(C), len(C)))]])
-        rhs = np.concatenate([B.T @ y[:, d], np.zeros(len(C))])
+        rhs = np.concatenate([B.T @ y[:, d], rhs_c])
         P[:, d] = np.linalg.solve(K, rhs)[:n]
+    if turn is not None:  # GT1 and GT2 together: their end conditions couple them
+        A, b = _curved_pelvis_rows(basis, turn)
+        BB = np.kron(np.eye(2), B.T @ B)
+        K = np.block([[BB, A.T], [A, np.zeros((len(A), len(A)))]])
+        rhs = np.concatenate([B.T @ y[:, coupled[0]], B.T @ y[:, coupled[1]], b])
+        sol = np.linalg.solve(K, rhs)[:2 * n]
+        P[:, coupled[0]], P[:, coupled[1]] = sol[:n], sol[n:]
     return P
 
 
+def _curved_pelvis_rows(basis: BSplineBasis, turn: StrideTurn) -> tuple[np.ndarray, np.ndarray]:
+    """(A, b): a curved stride's end conditions on the pelvis's horizontal motion p = (GT1, GT2),
+    A [P_GT1; P_GT2] = b (A: 6 x 2 n_ctrl), with Rot the heading change and c the turn centre:
+    position Rot p(0) - p(T) = Rot c - c, velocity Rot p'(0) - p'(T) = 0, acceleration Rot p''(0) - p''(T)
+    (= 0 here; ``continuity_rows`` bounds it by +-eps like every DOF's), two rows each, x then y.
+
+    The position is constrained in full: the straight path frees GT1, the translation along the jogging
+    direction (eq. 4.8 / 5.11), but on a curve that direction depends on where the pelvis is, and the end
+    rotated onto the start is what makes the stride repeat round the circle. The feet impose it anyway: their
+    targets at T are those at 0 rotated, and the posture at T is the start's rotated.
+    """
+    T = basis.duration_s
+    Rot = turn.rotation()
+    c = np.asarray(turn.turn_centre_xy_m, dtype=float)
+    rows = []
+    for E in basis.matrices(np.array([0.0, T])):  # q, q', q'' at (0, T)
+        Z = np.zeros_like(E[0])
+        start = np.array([np.concatenate([E[0], Z]), np.concatenate([Z, E[0]])])
+        end = np.array([np.concatenate([E[1], Z]), np.concatenate([Z, E[1]])])
+        rows.append(Rot @ start - end)
+    return np.vstack(rows), np.concatenate([Rot @ c - c, np.zeros(4)])
+
+
 def continuity_rows(problem: StrideProblem, P: ca.MX) -> tuple[ca.MX, np.ndarray, np.ndarray]:
-    """Table 4.1 / eq. 4.8 on the clamped spline: q(0) = q(T) except GT1, q'(0) = q'(T), |q''(0) - q''(T)| <= eps."""
+    """Table 4.1 / eq. 4.8 on the clamped spline: q(0) = q(T) except GT1, q'(0) = q'(T), |q''(0) - q''(T)| <= eps.
+
+    On a curved path (thesis ch. 5: eq. 5.11 read for a stride that turns by 2 theta) the end is the start
+    rotated about the turn centre: GR1(T) = GR1(0) + 2 theta turn, and the rows of GT2's position and GT1's /
+    GT2's velocity and acceleration give way to ``_curved_pelvis_rows`` (the pelvis's horizontal position in
+    full, its velocity, its acceleration rotated), appended in that order after the straight path's layout.
+    GR2, GR3, GT3 and the joint angles are unchanged by a rotation about +z (Z-Y-X Euler: the yaw comes
+    first), so their rows are the straight path's.
+    """
     T = problem.basis.duration_s
     B0, B1, B2 = problem.basis.matrices(np.array([0.0, T]))
     dq = ca.mtimes(ca.DM(B0[0] - B0[1]).T, P)  # 1 x 55
     dv = ca.mtimes(ca.DM(B1[0] - B1[1]).T, P)
     da = ca.mtimes(ca.DM(B2[0] - B2[1]).T, P)
     keep = [i for i in range(NDOF) if i != DOF_INDEX["GT1"]]
-    g = ca.vertcat(dq[0, keep].T, dv.T, da.T)
     eps = problem.settings.acceleration_continuity_epsilon
-    lb = np.concatenate([np.zeros(len(keep)), np.zeros(NDOF), -eps * np.ones(NDOF)])
-    ub = np.concatenate([np.zeros(len(keep)), np.zeros(NDOF), eps * np.ones(NDOF)])
+    turn = stride_turn(problem.plan)
+    if turn is None:
+        g = ca.vertcat(dq[0, keep].T, dv.T, da.T)
+        lb = np.concatenate([np.zeros(len(keep)), np.zeros(NDOF), -eps * np.ones(NDOF)])
+        ub = np.concatenate([np.zeros(len(keep)), np.zeros(NDOF), eps * np.ones(NDOF)])
+        return g, lb, ub
+    i1, i2, iy = DOF_INDEX["GT1"], DOF_INDEX["GT2"], DOF_INDEX["GR1"]
+    keep_q = [i for i in keep if i != i2]
+    keep_d = [i for i in range(NDOF) if i not in (i1, i2)]
+    A, b = _curved_pelvis_rows(problem.basis, turn)
+    pelvis = ca.mtimes(ca.DM(A), ca.vertcat(P[:, i1], P[:, i2]))
+    g = ca.vertcat(dq[0, keep_q].T, dv[0, keep_d].T, da[0, keep_d].T, pelvis)
+    q_lb = np.zeros(len(keep_q))
+    q_lb[keep_q.index(iy)] = -turn.heading_change_rad  # q(0) - q(T)
+    lb = np.concatenate([q_lb, np.zeros(len(keep_d)), -eps * np.ones(len(keep_d)), b[:4], b[4:] - eps])
+    ub = np.concatenate([q_lb, np.zeros(len(keep_d)), eps * np.ones(len(keep_d)), b[:4], b[4:] + eps])
     return g, lb, ub
 
 

@@ -338,6 +338,10 @@ class GaitPlan:
         """Model frames of the contact points on the ground at t (e.g. "l_toe"), closed like stance_feet."""
         return tuple(f for c in self._foot_contacts(t) for f in c.frames)
 
+    def stance_footholds(self, t: float) -> tuple[Foothold, ...]:
+        """The footholds on the ground at t (closed like stance_feet), in the order of stance_feet."""
+        return tuple(self.foothold(c.step_index) for c in self._foot_contacts(t))
+
     def contact_positions(self, t: float) -> dict[str, tuple[float, float]]:
         """World (x, y) targets of the loaded points at t (their z target is 0: the ground)."""
         out = {}

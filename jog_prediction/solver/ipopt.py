@@ -14,7 +14,7 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
-from ..formulation.stride import StrideProblem, node_parameters, with_nodes
+from ..formulation.stride import StrideProblem, node_parameters, stride_turn, with_nodes
 from ..model.joints import DOF_NAMES, NDOF
 from ..motion import Motion, SolveStage, SolveSummary
 from .nlp import StrideNLP
@@ -290,5 +290,5 @@ def sample_motion(problem: StrideProblem, x: np.ndarray, summary: SolveSummary, 
     return Motion(
         task_id=task_id, dof_names=DOF_NAMES, time_s=t, q=q, qd=qd, qdd=qdd, tau=tau,
         grf_left=WL.T.copy(), grf_right=WR.T.copy(), zmp=zmp, urdf=problem.human.to_urdf(),
-        body_weight_n=bw, summary=summary,
+        body_weight_n=bw, summary=summary, stride_turn=stride_turn(problem.plan),
     )
