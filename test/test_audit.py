@@ -321,3 +321,39 @@ def test_a_failed_audit_becomes_a_failure_message_naming_each_failed_check():
     assert "cop_in_foot (0.0517 m, limit <= 0.05 at t = 0.015 s, left foot)" in msg
     assert "normal_force (-3 N, limit >= -1)" in msg
     assert "friction" not in msg
+
+
+def _rotated_end(motion: Motion, turn) -> Motion:
+    """The motion with its last sample's pelvis put where a curved stride ends: the start rotated by the
+    heading change about the turn centre (the rest of the posture as at the start)."""
+    q = motion.q.copy()
+    i1, i2, iy = DOF_INDEX["GT1"], DOF_INDEX["GT2"], DOF_INDEX["GR1"]
+    q[-1] = q[0]
+    q[-1, [i1, i2]] = turn.end_point(q[0, [i1, i2]])
+    q[-1, iy] = q[0, iy] + turn.heading_change_rad
+    return dataclasses.replace(motion, q=q, stride_turn=turn)
+
+
+def test_curved_periodicity_compares_the_end_with_the_start_rotated(reference):
+    from jog_prediction.motion import StrideTurn
+
+    turn = StrideTurn(0.9384522534690698, (0.0, 1.5))  # ccw, R = 1.5 m: 2 theta of the default plan
+    rotated = _rotated_end(reference, turn)
+    check = audit_motion(rotated, periodicity="stride").check("periodicity")
+    assert check.passed and check.value < 1e-9, check
+    # the same motion read as straight: its end is 0.94 rad and ~1.3 m away from its start
+    assert not audit_motion(dataclasses.replace(rotated, stride_turn=None), periodicity="stride").check(
+        "periodicity").passed
+    # an unrotated (straight-periodic) end on a curve fails by the rotation's displacement of the pelvis
+    unrotated = audit_motion(dataclasses.replace(reference, stride_turn=turn), periodicity="stride")
+    assert not unrotated.check("periodicity").passed
+    start = reference.q[0, [DOF_INDEX["GT1"], DOF_INDEX["GT2"]]]
+    shift = np.abs(turn.end_point(start) - start)
+    assert unrotated.check("periodicity").value == pytest.approx(max(*shift, turn.heading_change_rad))
+    # GT1 is checked on a curve (the end position is rotated onto the start in full): 1 cm along x fails
+    q = rotated.q.copy()
+    q[-1, DOF_INDEX["GT1"]] += 0.01
+    rep = audit_motion(dataclasses.replace(rotated, q=q), periodicity="stride")
+    assert not rep.check("periodicity").passed and "GT1" in rep.check("periodicity").detail
+    with pytest.raises(ValueError, match="curved"):
+        audit_motion(rotated, periodicity="step")

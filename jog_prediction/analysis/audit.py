@@ -231,7 +231,8 @@ def audit_motion(
     """Recompute the motion's dynamics and contacts from ``motion.urdf`` at every sample and check them.
 
     ``periodicity``: "stride" checks q(T) = q(0), "step" checks q(T) = mirror(q(0)) (a half stride), both
-    for every DOF but GT1; "none" (default) omits the check. ``wrench_frames``: the frame whose body takes
+    for every DOF but GT1; "none" (default) omits the check. A motion with a ``stride_turn`` (a curved path)
+    is checked against its start rotated: GT1 / GT2 about the turn centre, GR1 + the heading change. ``wrench_frames``: the frame whose body takes
     each foot's wrench (see the module docstring).
     """
     tol = tolerances
@@ -357,8 +358,15 @@ def audit_motion(
 
     # ---- periodicity ----
     if periodicity != "none":
+        turn = getattr(motion, "stride_turn", None)  # a curved path's end rotation (bag: custom_data)
+        if turn is not None and periodicity != "stride":
+            raise ValueError(f"periodicity {periodicity!r} is not defined on a curved path (only 'stride')")
         if periodicity == "stride":
-            target = Q[0]
+            target = Q[0].copy()
+            if turn is not None:  # the end is the start rotated about the turn centre (StrideTurn)
+                i1, i2, iy = (names_q.index(nm) for nm in ("GT1", "GT2", "GR1"))
+                target[[i1, i2]] = turn.end_point(Q[0, [i1, i2]])
+                target[iy] += turn.heading_change_rad
         elif periodicity == "step":
             from ..model.joints import DOF_NAMES, mirror_matrix
 
@@ -368,10 +376,14 @@ def audit_motion(
             target = (S @ np.asarray([Q[0, names_q.index(nm)] for nm in DOF_NAMES]))[order]
         else:
             raise ValueError(f"periodicity must be 'none', 'stride' or 'step', got {periodicity!r}")
-        gap = np.where(np.array([nm != "GT1" for nm in names_q]), np.abs(Q[-1] - target), 0.0)
+        # GT1 is free on the straight path (eq. 4.8); a curved stride's position is rotated onto the start in
+        # full (formulation/stride.py, _curved_pelvis_rows), so there GT1 is checked too
+        free = "GT1" if turn is None else None
+        gap = np.where(np.array([nm != free for nm in names_q]), np.abs(Q[-1] - target), 0.0)
         j = int(np.argmax(gap))
+        how = "" if turn is None else f", start rotated by {turn.heading_change_rad:.4g} rad"
         checks.append(_check("periodicity", gap[j], tol.periodicity, "rad or m", n - 1, t,
-                             detail=f"{periodicity}: {names_q[j]}"))
+                             detail=f"{periodicity}: {names_q[j]}{how}"))
 
     # ---- ZMP ----
     total = grf["left"] + grf["right"]
