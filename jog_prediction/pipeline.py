@@ -26,7 +26,7 @@ from .reference import load_reference_stride
 from .solver.ipopt import ProgressFn, sample_motion, solve_stride
 from .solver.solution_cache import SolutionCache
 
-SUPPORTED = {"formulation": ("stride",), "path": ("straight",)}
+SUPPORTED = {"formulation": ("stride",), "path": ("straight", "cw", "ccw")}
 
 
 @dataclass(frozen=True)
