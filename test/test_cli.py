@@ -32,11 +32,12 @@ def test_invalid_task_names_the_field_and_exits_2(tmp_path):
     assert not (tmp_path / "bags").exists()
 
 
-def test_unimplemented_path_fails_with_a_reason(tmp_path):
-    r = _run("jog-predict", "solve", '{"id": "curve1", "path": "cw"}', "--out", tmp_path / "bags", cwd=tmp_path)
+def test_unimplemented_formulation_fails_with_a_reason(tmp_path):
+    r = _run("jog-predict", "solve", '{"id": "step1", "formulation": "step"}', "--out", tmp_path / "bags",
+             cwd=tmp_path)
     assert r.returncode == 1
     last = json.loads(r.stdout.strip().splitlines()[-1])
-    assert last["id"] == "curve1" and last["success"] is False and "not implemented" in last["message"]
+    assert last["id"] == "step1" and last["success"] is False and "not implemented" in last["message"]
 
 
 def test_timed_out_solve_fails_with_the_solvers_reason_and_writes_no_bag(tmp_path):
