@@ -31,6 +31,8 @@ import pytest
 
 from jog_msgs_py import topics as T
 from jog_msgs_py.task import thesis_task_path
+from jog_prediction.model.joints import DOF_NAMES
+from jog_prediction.reference import load_reference_stride
 
 BIN = Path(sys.executable).parent
 REPO = Path(__file__).resolve().parents[1]
@@ -452,7 +454,13 @@ def test_the_thesis_task_succeeds_through_the_node_into_a_bag(solved, tmp_path):
     rec = read_motion(bag)
     report = audit_motion(rec, periodicity="stride")
     assert report.passed, report.text()
-    assert np.abs(np.asarray(rec.q) - np.asarray(cli_motion.q)).max() < 0.05
+    # on the tracked DOFs: the untracked ones (wrists, neck, clavicles: no counterpart in the trial) cost only
+    # their small effort, a nearly flat direction the warm restart may move along (0.39 rad in a wrist, 13
+    # iterations, a lower objective); the objective terms below cover them
+    tracked_names = {n for n, t in zip(DOF_NAMES, load_reference_stride().tracked) if t}
+    tracked = [i for i, n in enumerate(rec.dof_names) if n in tracked_names]
+    assert len(tracked) > 30 and list(rec.dof_names) == list(cli_motion.dof_names)
+    assert np.abs(np.asarray(rec.q) - np.asarray(cli_motion.q))[:, tracked].max() < 0.05
     assert result["objective_terms"]["tracking"] == pytest.approx(cli_summary["objective_terms"]["tracking"],
                                                                   rel=0.05)
     assert np.array_equal(np.array(rep["joint_states_stamps"]), result["start_stamp_ns"] + np.rint(
