@@ -722,15 +722,15 @@ def vertical_load_shape_pairs(problem: StrideProblem) -> list[tuple[int, int, in
 
 def _single_support_nodes(problem: StrideProblem):
     """(foothold, its single-support dynamic node indices in order, {node: fraction of its stance}) for every
-    foothold whose stance overlaps [0, T]."""
+    foothold that alone carries the body at some dynamic node."""
     plan, t = problem.plan, problem.node_times
-    out = []
-    for step in range(-1, 3):
-        hold = plan.foothold(step)
-        start, end = hold.strike_time_s, hold.lift_off_time_s
-        own = [k for k, tk in enumerate(t) if start <= tk <= end and plan.stance_feet(tk) == (hold.side,)]
-        out.append((hold, own, {k: (t[k] - start) / (end - start) for k in own}))
-    return out
+    own: dict[int, tuple[object, list[int]]] = {}
+    for k, tk in enumerate(t):
+        holds = plan.stance_footholds(tk)
+        if len(holds) == 1:
+            own.setdefault(holds[0].step_index, (holds[0], []))[1].append(k)
+    return [(hold, ks, {k: (t[k] - hold.strike_time_s) / (hold.lift_off_time_s - hold.strike_time_s) for k in ks})
+            for hold, ks in own.values()]
 
 
 def fore_aft_shape_nodes(problem: StrideProblem) -> list[tuple[int, float, int]]:
