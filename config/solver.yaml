@@ -59,8 +59,8 @@ formulation:
   # lifts off and lands at rest (eq. 2.11) with no flight to carry it. The vertical_load_shape rows make the
   # stance foot's F_z non-decreasing at the dynamic nodes before the first fraction of its stance and
   # non-increasing after the second; in between the peak is free. Assumption: a window around mid-stance.
-  # They hold from the torque-2x stage on ("all"): in the ground stage, from the kinematic solution, IPOPT was
-  # still at an infeasibility of 3 after 350 iterations with them.
+  # They hold in the stages that bound "all" rows (the last): in the ground stage, from the kinematic solution,
+  # IPOPT was still at an infeasibility of 3 after 350 iterations with them (session 4, exact effort Hessian).
   vertical_load_peak_window: {jog: [0.35, 0.55]}  # jogging only: walking's vertical GRF has two humps
   # The same for the fore-aft force along the stance foot (fore_aft_shape rows): a runner's stance brakes, then
   # propels (e.g. Cavanagh & Lafortune 1980; Novacheck 1998), once each. Without the rows every solve braked and
@@ -81,22 +81,32 @@ formulation:
   # Regularisation of 1/F_z in the double-support force split (fraction of body weight).
   double_support_fz_regularisation_bw: 0.02
 
+  # The effort term's part of the Lagrangian Hessian (solver/nlp.py). "gauss_newton": 2 J'J of the normalised
+  # torques, without their second derivatives. The constraints' curvature stays exact, and so do every gradient
+  # and IPOPT's optimality test: the solution is the same kind of KKT point, reached along another path. With
+  # "exact" the torques' second derivatives made the Hessian strongly indefinite far from the solution: IPOPT
+  # regularised it by 1e2-1e3 and took steps of ~1e-3 (the ground stage from the kinematic solution: infeasibility
+  # 6.6 -> 6.2 in 40 iterations, 316 in all); with gauss_newton the same start reached 1e-4 in ~60 iterations.
+  effort_hessian: gauss_newton
+
 stages:
   # thesis sec. 4.1.4: stage 1 tracking only (w1 = 1) gives a kinematic solution; stage 2 starts from it
   # with w1 = w2 = 0.5. Ours, in between (docs/formulation.md):
   # - kinematic: the tracking objective with the kinematic constraints only (contact, continuity, joint limits);
-  # - ground: w1 = w2 = 0.5 with the ground-reaction rows (unilateral, friction, ZMP) but no torque limits;
-  # - torque-*: continuation on the strength: 2, 1.5, 1.2 x the limits (a jump from no limits to the real ones
-  #   left IPOPT restoring feasibility for 1,000 iterations);
+  # - ground: w1 = w2 = 0.5 with the ground-reaction rows (unilateral, friction, ZMP) but no torque limits, nor
+  #   the double-support centre-of-pressure rows (with them this stage took 352 iterations instead of 91);
   # - tracking+effort: the thesis's stage 2, every constraint at its real limit, on a denser grid (the
   #   21-node grid left the centre of pressure and the ankle torques outside their limits between nodes).
+  # Until session 5 three stages between ground and tracking+effort widened the torque limits 2, 1.5 and 1.2 x
+  # (continuation: with the exact effort Hessian a jump from no limits to the real ones left IPOPT restoring
+  # feasibility for 1,000 iterations). With the Gauss-Newton effort Hessian they saved 12 of the last stage's
+  # iterations and cost 184 of their own (docs/formulation.md, "Speed"); the rows and limits are the same.
+  # The last stage ran on 71 uniform nodes until session 5; on 51 the audit passes (COP 4.0 cm of 5, effort
+  # 0.965 of 1) in 54 iterations instead of 95.
   - {name: kinematic, tracking: 1.0, effort: 0.0, constraints: kinematic}
   - {name: ground, tracking: 0.5, effort: 0.5,
      constraints: "contact_height,contact_velocity,contact_position,contact_roll,unilateral,friction,zmp,flight_wrench"}
-  - {name: torque-2x, tracking: 0.5, effort: 0.5, constraints: all, torque_limit_scale: 2.0}
-  - {name: torque-1.5x, tracking: 0.5, effort: 0.5, constraints: all, torque_limit_scale: 1.5}
-  - {name: torque-1.2x, tracking: 0.5, effort: 0.5, constraints: all, torque_limit_scale: 1.2}
-  - {name: tracking+effort, tracking: 0.5, effort: 0.5, constraints: all, nodes: 71}
+  - {name: tracking+effort, tracking: 0.5, effort: 0.5, constraints: all, nodes: 51}
 
 ipopt:
   tol: 1.0e-4                  # thesis used 1e-3 optimality and feasibility tolerances (SNOPT); tighter here
@@ -104,8 +114,11 @@ ipopt:
   acceptable_tol: 1.0e-3
   acceptable_constr_viol_tol: 1.0e-3
   max_iter: 1000
-  max_wall_time_s: 1800.0  # the full solve takes ~12-15 min on this 2-core machine (bench/solve_stride.py)
+  max_wall_time_s: 1800.0  # the full solve takes ~2-3 min on this 2-core machine (bench/solve_stride.py)
   mumps_pivot_order: 0         # AMD: the automatic default was ~30x slower here (design/solver-notes.md)
+  # No maximum-weight matching before the ordering (MUMPS ICNTL(6), default 7 = automatic): on the final stage's KKT
+  # system (13.7k rows, 1.36M nonzeros) the search direction took 1.2 s per iteration with it, 0.3-0.5 s without.
+  mumps_permuting_scaling: 0
   print_level: 0
 
 # The stages after the first start from the previous stage's solution and multipliers. Without these, IPOPT pushed

@@ -15,6 +15,7 @@ from jog_prediction.formulation.stride import build_stride_problem, plan_referen
 from jog_prediction.gait.feet import FootLayout
 from jog_prediction.gait.plan import make_gait_plan
 from jog_prediction.model import build_human_model
+from jog_prediction.model.joints import NDOF
 from jog_prediction.reference import load_reference_stride
 from jog_prediction.solver.nlp import StrideNLP
 
@@ -36,7 +37,7 @@ def _cop(w):
 
 def test_double_support_split_sums_to_total_and_puts_each_cop_under_its_foot():
     cL, cR = np.array([0.0, 0.09]), np.array([0.7, -0.09])
-    params = np.concatenate([cL, cR, [1.0, 0.0], np.zeros(8)])
+    params = np.concatenate([cL, cR, [1.0, 0.0], np.zeros(11)])
     rng = np.random.default_rng(0)
     for _ in range(10):
         alpha = rng.uniform(0.1, 0.9)
@@ -53,7 +54,7 @@ def test_double_support_split_sums_to_total_and_puts_each_cop_under_its_foot():
         assert np.allclose(_cop(WL), cL + off, atol=2e-3)
         assert np.allclose(_cop(WR), cR + off, atol=2e-3)
     # single support: everything on the stance foot
-    single = np.concatenate([cL, cR, [0.0, 1.0], np.zeros(8)])
+    single = np.concatenate([cL, cR, [0.0, 1.0], np.zeros(11)])
     WL, WR = (np.array(x).ravel() for x in split_ground_wrench(ca.DM(W), ca.DM(single), 1e-3))
     assert np.allclose(WL, W) and np.allclose(WR, 0.0)
 
@@ -127,7 +128,7 @@ def dataclasses_replace_weights(problem, extra):
 
 @pytest.mark.parametrize("variant", ["small_problem", "mean_free_problem", "curved_problem"])
 def test_hand_assembled_derivatives_equal_casadi_ad(variant, request):
-    small_problem = request.getfixturevalue(variant)
+    small_problem = _with_effort_hessian(request.getfixturevalue(variant), "exact")
     nlp = StrideNLP(small_problem)
     X, w, f, g = nlp.expressions()
     rng = np.random.default_rng(1)
@@ -153,6 +154,41 @@ def test_hand_assembled_derivatives_equal_casadi_ad(variant, request):
     Hpat = np.array(ca.DM(nlp.hess_sp, 1.0).full()) != 0
     assert not np.any((J_ref != 0) & ~Jpat)
     assert not np.any((H_ref != 0) & ~Hpat)
+
+
+def _with_effort_hessian(problem, kind):
+    import dataclasses
+
+    return dataclasses.replace(problem, settings=dataclasses.replace(problem.settings, effort_hessian=kind))
+
+
+def test_gauss_newton_effort_hessian_keeps_the_constraints_curvature_and_is_positive_semidefinite(small_problem):
+    """The default Hessian (config/solver.yaml, effort_hessian): the constraints' part exact, the effort's part
+    2 J'J (positive semi-definite), gradients and Jacobians unchanged."""
+    exact = StrideNLP(_with_effort_hessian(small_problem, "exact"))
+    gn = StrideNLP(_with_effort_hessian(small_problem, "gauss_newton"))
+    rng = np.random.default_rng(2)
+    x = exact.lift(small_problem.x0)
+    x = x + 0.01 * rng.normal(size=x.size) * np.maximum(1.0, np.abs(x))
+    p = np.array([0.5, 0.5])
+    lam_g = rng.normal(size=exact.ng)
+    (_, jac_e, hess_e), (_, jac_n, hess_n) = exact.casadi_functions(), gn.casadi_functions()
+    assert np.array_equal(np.array(ca.densify(jac_e(x, p)[1])), np.array(ca.densify(jac_n(x, p)[1])))
+
+    def dense(h, lam_f, lam, weights=p):
+        H = np.array(ca.densify(h(x, weights, lam_f, lam)))
+        return H + np.triu(H, 1).T
+
+    H_cons = dense(hess_e, 0.0, lam_g)
+    assert np.max(np.abs(dense(hess_n, 0.0, lam_g) - H_cons)) <= 1e-12 * np.max(np.abs(H_cons))
+    effort_only, no_lam = np.array([0.0, 1.0]), np.zeros(gn.ng)
+    H_eff_gn = dense(hess_n, 1.0, no_lam, effort_only)
+    H_eff_ex = dense(hess_e, 1.0, no_lam, effort_only)
+    scale = np.max(np.abs(H_eff_ex))
+    assert np.linalg.eigvalsh(H_eff_gn).min() >= -1e-9 * scale
+    assert np.linalg.eigvalsh(H_eff_ex).min() < -1e-3 * scale  # what it replaces is indefinite here
+    # J'J agrees with the exact curvature to first order: the torques' second derivatives are the difference
+    assert np.max(np.abs(H_eff_gn - H_eff_ex)) < scale
 
 
 def test_a_stage_sees_only_its_bounded_rows_with_the_same_derivatives(small_problem):
@@ -332,6 +368,45 @@ def test_single_support_keeps_a_minimum_load_away_from_the_transfers(small_probl
         seen_floor |= far
         seen_zero |= not far
     assert seen_floor and seen_zero and s.single_support_min_fz_bw > 0.05  # above the audit's "loaded"
+
+
+def test_double_support_cop_rows_keep_each_foot_centre_of_pressure_on_its_own_foot(small_problem):
+    prob = small_problem
+    dyn = prob.groups[0]
+    sl = dyn.rows.slice("double_support_cop")
+    plan, s = prob.plan, prob.settings
+    bounded = [len(plan.stance_feet(t)) == 2 for t in dyn.times]
+    assert any(bounded) and not all(bounded)
+    assert np.all(dyn.lbg[sl][:, bounded] == 0.0) and np.all(np.isneginf(dyn.lbg[sl][:, ~np.array(bounded)]))
+    t = next(t for t, b in zip(dyn.times, bounded) if b)
+    p = node_parameters(plan, t, s)
+    cL, cR, e = p[0:2], p[2:4], p[8:10]
+    lo, hi, half_w = p[14], p[15], p[16]
+    # the foot centres are the loaded points' mean: the whole sole, heel to toe, is within [lo, hi] of each
+    assert lo < 0.0 < hi and half_w == pytest.approx(0.5 * plan.foot_layout.foot_width_m)
+    bw = prob.human.body_weight_n
+    z = np.zeros(NDOF)
+
+    def rows_at(zmp):
+        f = np.array([0.0, 0.0, bw])
+        W = np.concatenate([f, np.cross([zmp[0], zmp[1], 0.0], f)])
+        g, _ = dyn.function(z, z, z, p, W / bw)
+        return np.array(g).ravel()[sl]
+
+    # Between the feet the two centres of pressure are offset across the line joining the foot centres; past a
+    # foot centre the whole load goes to that foot (its share saturates) and the offset runs along it.
+    mid = 0.5 * (cL + cR)
+    assert np.all(rows_at(mid) > 0.0)
+    front, rear = (cL, cR) if (cL - cR) @ e > 0 else (cR, cL)
+    assert np.all(rows_at(front + 0.5 * hi * e) > 0.0) and np.all(rows_at(rear + 0.5 * lo * e) > 0.0)
+    assert rows_at(front + (hi + 0.03) * e)[1] < 0.0  # past the front foot's toes
+    assert rows_at(rear + (lo - 0.03) * e)[0] < 0.0  # behind the rear foot's heel
+    d = (cL - cR) / np.linalg.norm(cL - cR)
+    n = np.array([-d[1], d[0]])  # across the line between the feet
+    e_perp = np.array([-e[1], e[0]])
+    reach = (half_w + 0.02) / abs(n @ e_perp)
+    assert min(rows_at(mid + reach * n)[2:]) < 0.0 and min(rows_at(mid - reach * n)[2:]) < 0.0
+    assert np.all(rows_at(mid + 0.5 * half_w * n) > 0.0)
 
 
 def test_vertical_load_shape_rows_rise_before_the_peak_window_and_fall_after(small_problem):

@@ -58,6 +58,9 @@ class FormulationSettings:
     # DOFs whose tracking error has its (quadrature-weighted) mean removed: their shape is tracked, not their level
     tracking_mean_free_dofs: tuple[str, ...] = ()
     stages: tuple[StageSettings, ...] = (StageSettings("tracking", 1.0, 0.0), StageSettings("tracking+effort", 0.5, 0.5))
+    # "exact": the Lagrangian Hessian of the effort term with the torques' second derivatives; "gauss_newton":
+    # 2 J_tau' J_tau only (config/solver.yaml says why)
+    effort_hessian: str = "exact"
     ipopt: tuple[tuple[str, Any], ...] = ()
     ipopt_warm_start: tuple[tuple[str, Any], ...] = ()  # extra IPOPT options of the stages after the first
     max_wall_time_s: float = 300.0
@@ -103,6 +106,9 @@ class FormulationSettings:
         if kwargs.get("reference_time_alignment", "events") not in ("events", "uniform"):
             raise ValueError("config/solver.yaml: reference_time_alignment must be 'events' or 'uniform', got "
                              f"{kwargs['reference_time_alignment']!r}")
+        if kwargs.get("effort_hessian", "exact") not in ("exact", "gauss_newton"):
+            raise ValueError("config/solver.yaml: effort_hessian must be 'exact' or 'gauss_newton', got "
+                             f"{kwargs['effort_hessian']!r}")
         for key in ("vertical_load_peak_window", "fore_aft_switch_window"):
             if key not in kwargs:
                 continue

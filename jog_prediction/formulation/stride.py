@@ -46,7 +46,7 @@ from .settings import FormulationSettings
 
 CONTACT_FRAMES = ("l_heel", "l_midfoot", "l_toe", "r_heel", "r_midfoot", "r_toe")
 FOOT_BODY_FRAMES = {"left": "l_sole", "right": "r_sole"}  # the foot wrench acts on the rear-foot body
-N_NODE_PARAMS = 14
+N_NODE_PARAMS = 17
 
 
 def _smax(a, b, eps):
@@ -57,6 +57,19 @@ def _smin(a, b, eps):
     return 0.5 * (a + b - ca.sqrt((a - b) ** 2 + eps**2))
 
 
+def _double_support_split(W, params, fz_reg: float):
+    """(alpha, off, p): the left foot's share, the centres of pressure's common offset from their foot centres,
+    and the ZMP of W (module docstring)."""
+    f, n = W[0:3], W[3:6]
+    cL, cR = params[0:2], params[2:4]
+    fzr = ca.sqrt(f[2]**2 + fz_reg**2)
+    p = ca.vertcat(-n[1] / fzr, n[0] / fzr)
+    d = cL - cR
+    alpha_raw = ca.dot(p - cR, d) / ca.fmax(ca.dot(d, d), 1e-6)
+    alpha = _smax(_smin(alpha_raw, 1.0, 0.02), 0.0, 0.02)
+    return alpha, p - (cR + alpha * d), p
+
+
 def split_ground_wrench(W, params, fz_reg: float):
     """(W_left, W_right) from the total wrench W (force, moment about the origin) and node parameters.
 
@@ -64,15 +77,9 @@ def split_ground_wrench(W, params, fz_reg: float):
     whole wrench to one foot; in double support the ZMP-based split of the module docstring.
     """
     f, n = W[0:3], W[3:6]
-    cL, cR = params[0:2], params[2:4]
+    cL = params[0:2]
     is_double, left_share = params[4], params[5]
-    fz = f[2]
-    fzr = ca.sqrt(fz**2 + fz_reg**2)
-    p = ca.vertcat(-n[1] / fzr, n[0] / fzr)
-    d = cL - cR
-    alpha_raw = ca.dot(p - cR, d) / ca.fmax(ca.dot(d, d), 1e-6)
-    alpha = _smax(_smin(alpha_raw, 1.0, 0.02), 0.0, 0.02)
-    off = p - (cR + alpha * d)
+    alpha, off, p = _double_support_split(W, params, fz_reg)
     cop_l = cL + off
     tz = n[2] - (p[0] * f[1] - p[1] * f[0])
 
@@ -287,7 +294,22 @@ def node_parameters(plan: GaitPlan, t: float, settings: FormulationSettings) -> 
         half_w = max(np.abs(lateral).max(), 0.0) + 0.5 * plan.foot_layout.foot_width_m
     else:  # flight: no support region
         centre, s_min, s_max, half_w = np.zeros(2), 0.0, 0.0, 0.0
-    return np.concatenate([cL, cR, [is_double, left_share], centre, e, [s_min, s_max, half_w], [float(len(feet))]])
+    # Double support: each foot's centre of pressure is its centre plus one common offset (split_ground_wrench).
+    # The offset's range along e that keeps both on their feet: the sole from heel to toe (the points the audit
+    # takes the hull of) relative to each foot's centre, grown by the ZMP margin, intersected over the two feet;
+    # across, half the foot's width (the single-support rectangle's).
+    ds_lo, ds_hi, ds_half_w = 0.0, 0.0, 0.0
+    if is_double:
+        lo, hi = [], []
+        for fh, side in zip(plan.stance_footholds(t), feet):
+            c = centres[side]
+            along_foot = [(np.array(fh.point_xy(f"{side[0]}_{pt}")) - c) @ e for pt in ("heel", "midfoot", "toe")]
+            lo.append(min(along_foot))
+            hi.append(max(along_foot))
+        ds_lo, ds_hi = max(lo) - settings.zmp_margin_m, min(hi) + settings.zmp_margin_m
+        ds_half_w = 0.5 * plan.foot_layout.foot_width_m
+    return np.concatenate([cL, cR, [is_double, left_share], centre, e, [s_min, s_max, half_w], [float(len(feet))],
+                           [ds_lo, ds_hi, ds_half_w]])
 
 
 def _node_functions(human: HumanModel, sym: SymbolicModel, torque: TorqueLimits, strength: StrengthModel,
@@ -332,6 +354,13 @@ def _node_functions(human: HumanModel, sym: SymbolicModel, torque: TorqueLimits,
     m = ca.vertcat(-W[4] - centre[0] * fz, W[3] - centre[1] * fz)  # (zmp - centre) * F_z
     zmp_rows = ca.vertcat(ca.dot(e, m) - s_min * fz, s_max * fz - ca.dot(e, m),
                           half_w * fz - ca.dot(e_perp, m), half_w * fz + ca.dot(e_perp, m)) / bw
+    # Double support: the ZMP rows keep the total's centre of pressure in the hull of both feet, which still let
+    # one foot's own centre of pressure lie 5 cm off that foot (a solve failed the audit so). These rows keep
+    # each foot's (its centre + the common offset, in m) in its own region (node_parameters).
+    _, off, _ = _double_support_split(W, p, settings.double_support_fz_regularisation_bw * bw)
+    ds_lo, ds_hi, ds_half_w = p[14], p[15], p[16]
+    off_e, off_perp = ca.dot(e, off), ca.dot(e_perp, off)
+    ds_rows = ca.vertcat(off_e - ds_lo, ds_hi - off_e, ds_half_w - off_perp, ds_half_w + off_perp)
     dyn_rows = NodeRows((
         ("ground_wrench", 6),
         ("torque_static", len(static_idx)),
@@ -340,10 +369,11 @@ def _node_functions(human: HumanModel, sym: SymbolicModel, torque: TorqueLimits,
         ("unilateral", 1),
         ("friction", 4),
         ("zmp", 4),
+        ("double_support_cop", 4),
         ("flight_wrench", 6),
     ))
     g = ca.vertcat(W_needed / bw - w, static_rows, strength_upper, strength_lower, fz / bw, friction / bw,
-                   zmp_rows, w)
+                   zmp_rows, ds_rows, w)
     assert g.shape[0] == dyn_rows.size
     tau_n = ca.vertcat(*[tau[int(i)] for i in act]) / torque.abs_max
     dyn_fn = ca.Function("stride_node", [q, v, a, p, w], [g, tau_n], ["q", "v", "a", "p", "w"], ["g", "tau_n"])
@@ -400,6 +430,8 @@ def _dynamic_bounds(rows: NodeRows, plan: GaitPlan, t: float,
             lb[rows.slice("unilateral")] = settings.single_support_min_fz_bw
         lb[rows.slice("friction")] = 0.0
         lb[rows.slice("zmp")] = 0.0
+        if len(plan.stance_feet(t)) == 2:
+            lb[rows.slice("double_support_cop")] = 0.0
     else:  # flight: the motion must need no external wrench
         band = settings.flight_wrench_band_bw
         lb[rows.slice("flight_wrench")], ub[rows.slice("flight_wrench")] = -band, band

@@ -185,6 +185,7 @@ def solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
     lam_x = np.zeros_like(x)
     lam_g_full = np.zeros(0)
     previous: _Instance | None = None
+    previous_weights: tuple[float, float] | None = None
     stages: list[SolveStage] = []
     stage_x: list[np.ndarray] = []
     message = ""
@@ -212,11 +213,20 @@ def solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
             run = inst.warm
         elif previous is not None and previous.problem is inst.problem:
             # same time grid: the previous multipliers belong to the same rows (0 for rows it did not bound);
-            # the lifted variables' bound multipliers are dropped (held fixed before, free now, or free both)
-            lam_x[nlp.n_ctrl_vars:] = 0.0
-            args.update(lam_x0=lam_x, lam_g0=lam_g_full[nlp.kept])
+            # the lifted variables' bound multipliers are dropped (held fixed before, free now, or free both).
+            # They are the previous objective's: after a change of the weights (kinematic -> ground) they
+            # misled IPOPT (the ground stage took 561 iterations with them, ~60 from zero multipliers), so
+            # they are carried only between stages with the same objective.
+            if (st.tracking, st.effort) == previous_weights:
+                lam_x[nlp.n_ctrl_vars:] = 0.0
+                args.update(lam_x0=lam_x, lam_g0=lam_g_full[nlp.kept])
             run = inst.warm
-        previous = inst
+        elif previous is not None:
+            # another time grid: no multipliers to carry, but the warm options keep IPOPT at the previous
+            # solution (the cold start's bound push put the first iterate 25.6 off the new grid's rows, and
+            # the final stage took 107 iterations from there, 85 from the kept point)
+            run = inst.warm
+        previous, previous_weights = inst, (st.tracking, st.effort)
         sol = run(**args)
         stats = run.stats()
         x_full = np.array(sol["x"]).ravel()

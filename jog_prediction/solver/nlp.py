@@ -80,7 +80,8 @@ class _Group:
     own lifted variables w (the ground wrench, 6 per node, columns ``col_offset + 6 k ...`` of x).
     """
 
-    def __init__(self, group, basis, n: int, row_offset: int, col_offset: int, threads: int):
+    def __init__(self, group, basis, n: int, row_offset: int, col_offset: int, threads: int,
+                 gauss_newton_effort: bool = False):
         self.group = group
         self.N = N = len(group.times)
         self.params = group.params
@@ -108,7 +109,13 @@ class _Group:
         effort = ca.sumsqr(tau_n)
         zw = ca.vertcat(z, w)
         jac = ca.jacobian(g, zw)
-        hess, _ = ca.hessian(ca.dot(lam, g) + sig * effort, zw)
+        if gauss_newton_effort:
+            # the effort's curvature without the torques' own second derivatives: positive semi-definite
+            # (see config/solver.yaml, effort_hessian); the constraints' curvature stays exact
+            jt = ca.jacobian(tau_n, zw)
+            hess = ca.hessian(ca.dot(lam, g), zw)[0] + 2.0 * sig * ca.mtimes(jt.T, jt)
+        else:
+            hess, _ = ca.hessian(ca.dot(lam, g) + sig * effort, zw)
         if nw:
             hess = ca.densify(hess)  # the lifted blocks are contracted densely (see hess_lag)
         ins = [z, w, p] if nw else [z, p]
@@ -176,7 +183,8 @@ class StrideNLP:
         offset = 0
         col = self.n_ctrl_vars
         for grp in problem.groups:
-            gr = _Group(grp, problem.basis, n, offset, col, threads)
+            gr = _Group(grp, problem.basis, n, offset, col, threads,
+                        gauss_newton_effort=problem.settings.effort_hessian == "gauss_newton")
             self.groups.append(gr)
             offset += gr.R * gr.N
             col += gr.N * gr.nw
