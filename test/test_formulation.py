@@ -383,7 +383,7 @@ def test_double_support_cop_rows_keep_each_foot_centre_of_pressure_on_its_own_fo
     cL, cR, e = p[0:2], p[2:4], p[8:10]
     lo, hi, half_w = p[14], p[15], p[16]
     # the foot centres are the loaded points' mean: the whole sole, heel to toe, is within [lo, hi] of each
-    assert lo < 0.0 < hi and half_w == pytest.approx(0.5 * plan.foot_layout.foot_width_m)
+    assert lo < 0.0 < hi and half_w == pytest.approx(0.5 * plan.foot_layout.foot_width_m - s.zmp_lateral_inset_m)
     bw = prob.human.body_weight_n
     z = np.zeros(NDOF)
 
@@ -407,6 +407,49 @@ def test_double_support_cop_rows_keep_each_foot_centre_of_pressure_on_its_own_fo
     reach = (half_w + 0.02) / abs(n @ e_perp)
     assert min(rows_at(mid + reach * n)[2:]) < 0.0 and min(rows_at(mid - reach * n)[2:]) < 0.0
     assert np.all(rows_at(mid + 0.5 * half_w * n) > 0.0)
+
+
+def test_strength_rows_never_allow_more_than_the_urdf_effort(small_problem):
+    """strength_effort_cap: the dynamic strength (eq. 2.8) capped at the effort limit the URDF declares (the
+    audit checks it): its eccentric side would allow more."""
+    from jog_prediction.model.limits import load_strength_model, load_torque_limits
+
+    import dataclasses
+
+    prob = small_problem
+    settings = dataclasses.replace(prob.settings, strength_effort_cap=True)
+    human, plan = prob.human, prob.plan
+    ref = load_reference_stride(human)
+    prob = build_stride_problem(human, plan, plan_reference(ref, plan, settings), ref.tracked, settings)
+    dyn = prob.groups[0]
+    rows = dyn.rows
+    mass = prob.human.subject.mass_kg
+    torque, strength = load_torque_limits(mass), load_strength_model(mass)
+    act = [int(i) for i in torque.actuated_indices]
+    idx = list(strength.dof_indices)
+    effort = np.maximum(np.abs(torque.lower[idx]), np.abs(torque.upper[idx]))
+    peak_hi, peak_lo = strength.positive.tau_peak, strength.negative.tau_peak
+    rng = np.random.default_rng(3)
+    p = dyn.params[:, 0]
+    capped = uncapped = 0
+    for _ in range(20):
+        q = np.clip(prob.x0.reshape(NDOF, -1)[:, 0] + rng.normal(scale=0.3, size=NDOF),
+                    prob.lbx.reshape(NDOF, -1)[:, 0], prob.ubx.reshape(NDOF, -1)[:, 0])
+        v = rng.normal(scale=8.0, size=NDOF)
+        a = rng.normal(scale=20.0, size=NDOF)
+        g, tau_n = dyn.function(q, v, a, p, np.zeros(6))
+        g, tau_n = np.array(g).ravel(), np.array(tau_n).ravel()
+        tau_s = np.array([tau_n[act.index(i)] for i in idx]) * torque.abs_max
+        s_hi = tau_s - peak_hi * g[rows.slice("strength_upper")]
+        s_lo = tau_s + peak_lo * g[rows.slice("strength_lower")]
+        lo_raw, hi_raw = strength.bounds(q, v)
+        assert np.all(s_hi <= effort + 1e-9) and np.all(s_lo >= -effort - 1e-9)
+        assert np.all(s_hi <= hi_raw + 1e-9) and np.all(s_lo >= lo_raw - 1e-9)
+        far = hi_raw < effort - 5.0
+        assert np.allclose(s_hi[far], hi_raw[far], atol=0.06)  # the smoothing: 1^2 / (4 * 5 N*m)
+        capped += int(np.count_nonzero(hi_raw > effort + 1.0))
+        uncapped += int(np.count_nonzero(far))
+    assert capped > 0 and uncapped > 0  # both sides of the cap were exercised
 
 
 def test_vertical_load_shape_rows_rise_before_the_peak_window_and_fall_after(small_problem):

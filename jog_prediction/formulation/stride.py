@@ -291,7 +291,7 @@ def node_parameters(plan: GaitPlan, t: float, settings: FormulationSettings) -> 
         along = (xy - centre) @ e
         lateral = (xy - centre) @ e_perp
         s_min, s_max = along.min() - settings.zmp_margin_m, along.max() + settings.zmp_margin_m
-        half_w = max(np.abs(lateral).max(), 0.0) + 0.5 * plan.foot_layout.foot_width_m
+        half_w = max(np.abs(lateral).max(), 0.0) + 0.5 * plan.foot_layout.foot_width_m - settings.zmp_lateral_inset_m
     else:  # flight: no support region
         centre, s_min, s_max, half_w = np.zeros(2), 0.0, 0.0, 0.0
     # Double support: each foot's centre of pressure is its centre plus one common offset (split_ground_wrench).
@@ -307,7 +307,7 @@ def node_parameters(plan: GaitPlan, t: float, settings: FormulationSettings) -> 
             lo.append(min(along_foot))
             hi.append(max(along_foot))
         ds_lo, ds_hi = max(lo) - settings.zmp_margin_m, min(hi) + settings.zmp_margin_m
-        ds_half_w = 0.5 * plan.foot_layout.foot_width_m
+        ds_half_w = 0.5 * plan.foot_layout.foot_width_m - settings.zmp_lateral_inset_m
     return np.concatenate([cL, cR, [is_double, left_share], centre, e, [s_min, s_max, half_w], [float(len(feet))],
                            [ds_lo, ds_hi, ds_half_w]])
 
@@ -340,6 +340,14 @@ def _node_functions(human: HumanModel, sym: SymbolicModel, torque: TorqueLimits,
     lo, hi = torque.lower, torque.upper
     static_rows = ca.vertcat(*[(2 * tau[i] - (hi[i] + lo[i])) / (hi[i] - lo[i]) for i in static_idx])
     s_lo, s_hi = strength.bounds(q, v)
+    if settings.strength_effort_cap:
+        # Capped at the URDF effort limit, max(|lower|, |upper|) of the static limits, which the published model
+        # declares and the audit checks: the strength model's eccentric side (f_vel > 1) allows more, and a ccw
+        # solve used it (upper spine rotation 52.7 N*m against 45). Smoothly (at most 0.5 N*m below the
+        # smaller, 1 N*m smoothing), so the rows stay twice differentiable. Off by default: config/solver.yaml.
+        effort = ca.DM([max(abs(lo[i]), abs(hi[i])) for i in strength_idx])
+        s_hi = _smin(s_hi, effort, 1.0)
+        s_lo = _smax(s_lo, -effort, 1.0)
     tau_s = ca.vertcat(*[tau[i] for i in strength_idx])
     peak_hi = ca.DM(strength.positive.tau_peak)
     peak_lo = ca.DM(strength.negative.tau_peak)
