@@ -297,7 +297,7 @@ def node_parameters(plan: GaitPlan, t: float, settings: FormulationSettings) -> 
     # Double support: each foot's centre of pressure is its centre plus one common offset (split_ground_wrench).
     # The offset's range along e that keeps both on their feet: the sole from heel to toe (the points the audit
     # takes the hull of) relative to each foot's centre, grown by the ZMP margin, intersected over the two feet;
-    # across, half the foot's width (the single-support rectangle's).
+    # across, the single-support rectangle's half-width.
     ds_lo, ds_hi, ds_half_w = 0.0, 0.0, 0.0
     if is_double:
         lo, hi = [], []

@@ -215,7 +215,7 @@ def solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
             # same time grid: the previous multipliers belong to the same rows (0 for rows it did not bound);
             # the lifted variables' bound multipliers are dropped (held fixed before, free now, or free both).
             # They are the previous objective's: after a change of the weights (kinematic -> ground) they
-            # misled IPOPT (the ground stage took 561 iterations with them, ~60 from zero multipliers), so
+            # misled IPOPT (the ground stage took 561 iterations with them, 91 from zero multipliers), so
             # they are carried only between stages with the same objective.
             if (st.tracking, st.effort) == previous_weights:
                 lam_x[nlp.n_ctrl_vars:] = 0.0
@@ -224,7 +224,7 @@ def solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
         elif previous is not None:
             # another time grid: no multipliers to carry, but the warm options keep IPOPT at the previous
             # solution (the cold start's bound push put the first iterate 25.6 off the new grid's rows, and
-            # the final stage took 107 iterations from there, 85 from the kept point)
+            # the final stage on 71 nodes took 107 iterations from there, 85 from the kept point)
             run = inst.warm
         previous, previous_weights = inst, (st.tracking, st.effort)
         sol = run(**args)
