@@ -189,6 +189,26 @@ def test_gauss_newton_effort_hessian_keeps_the_constraints_curvature_and_is_posi
     assert np.linalg.eigvalsh(H_eff_ex).min() < -1e-3 * scale  # what it replaces is indefinite here
     # J'J agrees with the exact curvature to first order: the torques' second derivatives are the difference
     assert np.max(np.abs(H_eff_gn - H_eff_ex)) < scale
+    # and it is 2 sum_k w_k J_k'J_k with J_k the Jacobian of node k's normalised torques in x, built here by
+    # CasADi's AD through the spline map (hess_lag forms it from the node Jacobians with numpy)
+    X = ca.MX.sym("x", gn.nx)
+    P = ca.reshape(X[:gn.n_ctrl_vars], gn.n, NDOF)
+    H_ref = np.zeros((gn.nx, gn.nx))
+    for gr in gn.groups:
+        if not np.any(gr.effort_weights):
+            continue
+        z = ca.SX.sym("z", 3 * NDOF)
+        w = ca.SX.sym("w", gr.nw)
+        par = ca.SX.sym("p", gr.params.shape[0])
+        _, tau_n = gr.group.function(z[:NDOF], z[NDOF:2 * NDOF], z[2 * NDOF:], par, w)
+        tau_fn = ca.Function("tau", [z, w, par], [tau_n]).map(gr.N)
+        Zs = ca.vertcat(*[ca.mtimes(ca.DM(gr.B[d]), P).T for d in range(3)])
+        W = ca.reshape(X[gr.col_offset:gr.col_offset + gr.N * gr.nw], gr.nw, gr.N)
+        tau = tau_fn(Zs, W, ca.DM(gr.params))  # (n_tau, N)
+        Jt = np.array(ca.Function("jt", [X], [ca.jacobian(ca.vec(tau), X)])(x).full())
+        Jt = Jt.reshape(gr.N, tau.shape[0], gn.nx)  # vec() is column-major: node k's torques are rows k*n_tau...
+        H_ref += 2.0 * np.einsum("k,kti,ktj->ij", gr.effort_weights, Jt, Jt)
+    assert np.max(np.abs(H_eff_gn - H_ref)) <= 1e-9 * np.max(np.abs(H_ref))
 
 
 def test_a_stage_sees_only_its_bounded_rows_with_the_same_derivatives(small_problem):

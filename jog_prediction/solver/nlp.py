@@ -95,6 +95,9 @@ class _Group:
         for k, c in enumerate(nz_cols):
             assert first[k] <= c[0] and c[-1] < first[k] + 4, "a node's basis spans more than 4 control points"
         self.first = first
+        # the nodes grouped by their first control point (the knot span): node blocks are summed per span
+        self.span_order = np.argsort(first, kind="stable")
+        self.span_first, self.span_starts = np.unique(first[self.span_order], return_index=True)
         self.Bsup = np.stack([B[:, k, first[k]:first[k] + 4] for k in range(N)], axis=1)  # (3, N, 4)
 
         self.nw = nw = group.n_lift
@@ -108,26 +111,43 @@ class _Group:
         sig = ca.SX.sym("sig")
         effort = ca.sumsqr(tau_n)
         zw = ca.vertcat(z, w)
-        jac = ca.jacobian(g, zw)
-        if gauss_newton_effort:
-            # the effort's curvature without the torques' own second derivatives: positive semi-definite
-            # (see config/solver.yaml, effort_hessian); the constraints' curvature stays exact
-            jt = ca.jacobian(tau_n, zw)
+        # one Jacobian of the rows and the normalised torques together: 218 k instructions for the dynamic node
+        # against 252 k for the rows' alone (CasADi picks its AD sweeps for the joint pattern)
+        jac_all = ca.jacobian(ca.vertcat(g, tau_n), zw)
+        jac, jt = jac_all[:R, :], jac_all[R:, :]
+        jac_out = [jac, 2.0 * ca.mtimes(jt.T, tau_n)]  # the effort's gradient
+        nzw = NZ + nw
+        # The effort's Gauss-Newton curvature 2 sig J'J (the torques' own second derivatives left out: positive
+        # semi-definite; config/solver.yaml, effort_hessian; the constraints' curvature stays exact). For a
+        # group with lifted variables it is formed in hess_lag from the torque Jacobian J with numpy's batched
+        # matrix product: as SX, J'J was 806 k of the dynamic node Hessian's 1.18 M instructions.
+        self.numeric_gauss_newton = bool(gauss_newton_effort and nw and tau_n.numel())
+        if self.numeric_gauss_newton:
+            jac_out.append(jt)
+            self.n_tau = int(tau_n.numel())
+            jr, jc = (np.asarray(v) for v in jt.sparsity().get_triplet())
+            self.jt_flat = jc * self.n_tau + jr  # positions in J' (nzw, n_tau), row-major
+            hess = ca.hessian(ca.dot(lam, g), zw)[0]
+        elif gauss_newton_effort:
             hess = ca.hessian(ca.dot(lam, g), zw)[0] + 2.0 * sig * ca.mtimes(jt.T, jt)
         else:
             hess, _ = ca.hessian(ca.dot(lam, g) + sig * effort, zw)
-        if nw:
-            hess = ca.densify(hess)  # the lifted blocks are contracted densely (see hess_lag)
         ins = [z, w, p] if nw else [z, p]
         name = group.name
-        self.f_val = ca.Function(f"{name}_val", ins, [g, effort]).map(N, "thread", threads)
-        self.f_jac = ca.Function(f"{name}_jac", ins, [jac, ca.gradient(effort, zw)]).map(N, "thread", threads)
-        self.f_hess = ca.Function(f"{name}_hess", ins + [lam, sig], [hess]).map(N, "thread", threads)
+        self.node_functions = (ca.Function(f"{name}_val", ins, [g, effort]),
+                               ca.Function(f"{name}_jac", ins, jac_out),
+                               ca.Function(f"{name}_hess", ins + [lam, sig], [hess]))
+        self.f_val, self.f_jac, self.f_hess = (f.map(N, "thread", threads) for f in self.node_functions)
         self.jac_sp_node = jac.sparsity()
-        self.hess_sp_node = hess.sparsity()
-        nzw = NZ + nw
-        self.hess_dense = self.hess_sp_node.nnz() == nzw * nzw
-        assert self.hess_dense or nw == 0, "a group with lifted variables needs a dense node Hessian"
+        # A group with lifted variables is assembled from dense node Hessians (see hess_lag): the SX function's
+        # nonzeros are placed into them (column-major; symmetric, so either order).
+        self.hess_dense = bool(nw)
+        if self.hess_dense:
+            hr_, hc_ = (np.asarray(v) for v in hess.sparsity().get_triplet())
+            self.hess_flat = hc_ * nzw + hr_
+            self.hess_sp_node = ca.Sparsity.dense(nzw, nzw)
+        else:
+            self.hess_sp_node = hess.sparsity()
         self.row_offset = row_offset
         self.lift_rows = group.rows.slice("ground_wrench") if nw else None
 
@@ -140,11 +160,16 @@ class _Group:
         self.L = len(rr)
         er, ec = (np.asarray(v) for v in self.jac_sp_node.get_triplet())
         zpart = ec < NZ
-        self.jz_idx, self.jw_idx = np.flatnonzero(zpart), np.flatnonzero(~zpart)
+        self.jz_idx = np.flatnonzero(zpart)
         self.je_d, je_i = ec[zpart] // NDOF, ec[zpart] % NDOF
         lidx = -np.ones((R, NDOF), dtype=int)
         lidx[rr, ii] = np.arange(len(rr))
         self.je_l = lidx[er[zpart], je_i]  # pattern index of each z-part node-Jacobian nonzero
+        # CasADi stores the node Jacobian column by column, so its z part is a leading block of the nonzeros
+        assert np.array_equal(self.jz_idx, np.arange(self.jz_idx.size))
+        self.jz_n = int(self.jz_idx.size)
+        # the basis value each (node, z nonzero, control point) product carries: constant on the grid
+        self.jz_basis = np.ascontiguousarray(self.Bsup[self.je_d].transpose(1, 0, 2))  # (N, nnz_z, 4)
         # the w part: each nonzero of a node's Jacobian is one entry of the NLP's
         self.wrows = row_offset + np.arange(N)[:, None] * R + er[~zpart][None, :]  # (N, nnz_w)
         self.wcols = col_offset + np.arange(N)[:, None] * nw + (ec[~zpart] - NZ)[None, :]
@@ -285,21 +310,27 @@ class StrideNLP:
                 continue  # a dense node Hessian is contracted with einsum instead (cheaper than scattering)
             ha, hb = (np.asarray(v) for v in gr.hess_sp_node.get_triplet())
             da, ia, db, ib = ha // NDOF, ha % NDOF, hb // NDOF, hb % NDOF
-            gr.hd = (da, db)
             f = gr.first[:, None, None, None]
             rows_g = ia[None, :, None, None] * n + f + np.arange(4)[None, None, :, None]
             cols_g = ib[None, :, None, None] * n + f + np.arange(4)[None, None, None, :]
             tgt = np.where(rows_g <= cols_g, lookup[rows_g, cols_g], -1)  # below the diagonal: mirrored
             assert not np.any((rows_g <= cols_g) & (tgt < 0)), "Hessian entry outside the declared pattern"
             tgt = tgt.reshape(-1)
-            gr.hkeep = tgt >= 0
-            gr.htarget = tgt[gr.hkeep]
+            keep = tgt >= 0
+            gr.htarget = tgt[keep]
+            # the node Hessian entry and the basis product of each kept (node, entry, j, l) term: constant
+            Ba = gr.Bsup[da].transpose(1, 0, 2)  # (N, nnz_h, 4)
+            Bb = gr.Bsup[db].transpose(1, 0, 2)
+            gr.hweight = (Ba[:, :, :, None] * Bb[:, :, None, :]).reshape(-1)[keep]
+            gr.hsource = np.broadcast_to(np.arange(gr.N * len(ha)).reshape(gr.N, len(ha), 1, 1),
+                                         (gr.N, len(ha), 4, 4)).reshape(-1)[keep]
         ti, tj, tl = np.meshgrid(np.flatnonzero(self.track_mask), np.arange(n), np.arange(n), indexing="ij")
         keep = tj <= tl
         self._ttarget = lookup[ti[keep] * n + tj[keep], ti[keep] * n + tl[keep]]
         self._tvals = self.track_H[ti[keep], tj[keep], tl[keep]]
         assert np.all(self._ttarget >= 0)
         self._buffers = {}
+        self._derivative_cache: dict[int, tuple[np.ndarray, tuple[np.ndarray, ...]]] = {}
 
     # ---- helpers --------------------------------------------------------------------------------------
     def control_points(self, x: np.ndarray) -> np.ndarray:
@@ -392,6 +423,18 @@ class StrideNLP:
         out[self.kept] = np.asarray(lam_g, dtype=float).ravel()
         return out
 
+    def _node_derivatives(self, gr: _Group, x: np.ndarray) -> tuple[np.ndarray, ...]:
+        """(g, effort, node Jacobians, effort gradients[, torque Jacobians]) of a group's nodes at x. IPOPT asks
+        for the objective gradient, the constraint Jacobian and then the Hessian at the same point; all three
+        use this one mapped Jacobian call (the objective gradient made its own before: 32 ms of its 34)."""
+        cached = self._derivative_cache.get(id(gr))
+        if cached is not None and np.array_equal(cached[0], x):
+            return cached[1]
+        args = gr.inputs(self.node_states(x, gr), x)
+        values = (*self._call(gr.f_val, *args), *self._call(gr.f_jac, *args))
+        self._derivative_cache[id(gr)] = (np.array(x, dtype=float, copy=True), values)
+        return values
+
     def grad_f(self, x, p, out_f, out_grad):
         w1, w2 = float(p[0]), float(p[1])
         f1, g1 = self._tracking(self.control_points(x))
@@ -400,9 +443,7 @@ class StrideNLP:
             for gr in self.groups:
                 if not np.any(gr.effort_weights):
                     continue
-                args = gr.inputs(self.node_states(x, gr), x)
-                _, eff = self._call(gr.f_val, *args)
-                _, geff = self._call(gr.f_jac, *args)
+                _, eff, _, geff = self._node_derivatives(gr, x)[:4]
                 f += w2 * float(eff @ gr.effort_weights)
                 geff = geff.reshape(gr.N, NZ + gr.nw) * gr.effort_weights[:, None]
                 grad[:self.n_ctrl_vars] += w2 * self._chain_vec(geff[:, :NZ].T, gr)
@@ -417,15 +458,12 @@ class StrideNLP:
             if not gr.any_kept:
                 parts.append(np.zeros(gr.R * gr.N))
                 continue
-            args = gr.inputs(self.node_states(x, gr), x)
-            G, _ = self._call(gr.f_val, *args)
-            J, _ = self._call(gr.f_jac, *args)
+            G, _, J = self._node_derivatives(gr, x)[:3]
             J = J.reshape(gr.N, -1)
-            Bd = gr.Bsup[gr.je_d].transpose(1, 0, 2)  # (N, nnz_z, 4)
-            contrib = J[:, gr.jz_idx][:, :, None] * Bd
+            contrib = J[:, :gr.jz_n, None] * gr.jz_basis  # (N, nnz_z, 4)
             nz += np.bincount(gr.jtarget, weights=contrib.reshape(-1), minlength=nz.size)
             if gr.nw:
-                nz[gr.wtarget] += J[:, gr.jw_idx].reshape(-1)  # one NLP entry per node entry
+                nz[gr.wtarget] += J[:, gr.jz_n:].reshape(-1)  # one NLP entry per node entry
             parts.append(G)
         nz[self._jc_target] += self._jc_vals
         out_g[:] = self._select(np.concatenate(parts + [self.Gc @ x]))
@@ -446,14 +484,22 @@ class StrideNLP:
                               sig[None, :])
             if gr.hess_dense:
                 m = NZ + gr.nw
-                Hn = H.reshape(gr.N, m, m)  # column-major per node, symmetric
+                Hn = np.zeros((gr.N, m * m))
+                Hn[:, gr.hess_flat] = H.reshape(gr.N, -1)
+                Hn = Hn.reshape(gr.N, m, m)  # column-major per node, symmetric
+                if gr.numeric_gauss_newton and np.any(sig):
+                    jt = self._node_derivatives(gr, x)[4]
+                    JtT = np.zeros((gr.N, m * gr.n_tau))
+                    JtT[:, gr.jt_flat] = jt.reshape(gr.N, -1)
+                    JtT = JtT.reshape(gr.N, m, gr.n_tau)
+                    Hn += np.matmul(JtT * (2.0 * sig)[:, None, None], JtT.transpose(0, 2, 1))
                 Hd = Hn[:, :NZ, :NZ].reshape(gr.N, 3, NDOF, 3, NDOF)
                 blk = np.einsum("kdieb,dkj,ekl->kijbl", Hd, gr.Bsup, gr.Bsup, optimize=True)
                 if Hx is None:
                     Hx = np.zeros((NDOF, self.n, NDOF, self.n))
-                for k in range(gr.N):
-                    f0 = gr.first[k]
-                    Hx[:, f0:f0 + 4, :, f0:f0 + 4] += blk[k]
+                span_sums = np.add.reduceat(blk[gr.span_order], gr.span_starts, axis=0)
+                for f0, b in zip(gr.span_first, span_sums):
+                    Hx[:, f0:f0 + 4, :, f0:f0 + 4] += b
                 if gr.nw:
                     Hzw = Hn[:, :NZ, NZ:].reshape(gr.N, 3, NDOF, gr.nw)
                     zw = np.einsum("kdiw,dkj->kijw", Hzw, gr.Bsup, optimize=True)  # (N, 55, 4, nw)
@@ -461,12 +507,7 @@ class StrideNLP:
                     a, b = gr.ww_ab
                     nz[gr.ww_target.reshape(-1)] += Hn[:, NZ:, NZ:][:, a, b].reshape(-1)
             else:
-                H = H.reshape(gr.N, -1)
-                da, db = gr.hd
-                Ba = gr.Bsup[da].transpose(1, 0, 2)  # (N, nnz_h, 4)
-                Bb = gr.Bsup[db].transpose(1, 0, 2)
-                contrib = (H[:, :, None, None] * Ba[:, :, :, None] * Bb[:, :, None, :]).reshape(-1)
-                nz += np.bincount(gr.htarget, weights=contrib[gr.hkeep], minlength=nz.size)
+                nz += np.bincount(gr.htarget, weights=H[gr.hsource] * gr.hweight, minlength=nz.size)
         if Hx is not None:
             nz[self._hpp_idx] += Hx.reshape(-1)[self._hpp_flat]
         if w1 != 0.0:
