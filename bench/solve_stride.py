@@ -1,10 +1,11 @@
 """The straight-stride solve: wall time per stage, IPOPT iterations, evaluation costs, peak memory.
 
-    .venv/bin/python bench/solve_stride.py [--nodes 21] [--max-time-s 600] [--repeat 1]
+    .venv/bin/python bench/solve_stride.py [--nodes 21] [--max-time-s 600] [--repeat 3]
 
-Prints one line per stage and run, the cost of one evaluation of each derivative the solver calls, and the
-peak resident memory. It reports what happened, converged or not (the solve is work in progress:
-docs/formulation.md).
+Prints the cost of one evaluation of the derivatives IPOPT calls on each stage's grid, then per run one line
+per stage, the total (the summary's wall time: set-up included) and the audit of the result (the tests'
+physics checks, recomputed with pinocchio), then the median total and the peak resident memory. It reports what
+happened, converged or not.
 """
 from __future__ import annotations
 
@@ -17,12 +18,15 @@ import numpy as np
 
 from jog_msgs_py.task import load_task, thesis_task_path
 from jog_prediction.formulation.settings import FormulationSettings
-from jog_prediction.formulation.stride import build_stride_problem, plan_reference
+from jog_prediction.formulation.stride import build_stride_problem, plan_reference, with_nodes
 from jog_prediction.gait.feet import FootLayout
 from jog_prediction.gait.plan import make_gait_plan
 from jog_prediction.model import Loads, Subject, build_human_model
 from jog_prediction.reference import load_reference_stride
-from jog_prediction.solver.ipopt import solve_stride
+from jog_prediction.analysis import audit_motion
+from jog_prediction.solver.blas_threads import single_blas_thread
+from jog_prediction.solver.heap import retained_heap
+from jog_prediction.solver.ipopt import load_ipopt_plugin, sample_motion, solve_stride
 from jog_prediction.solver.nlp import StrideNLP
 
 
@@ -35,11 +39,27 @@ def _ms(f, n: int = 5) -> float:
     return statistics.median(times)
 
 
+def _evaluations(problem, settings, n: int) -> None:
+    """The evaluations of one IPOPT iteration on the grid of ``n`` nodes, each at a new point (the objective
+    gradient and the constraint Jacobian share one node-Jacobian call per point)."""
+    prob_n = problem if n == settings.nodes else with_nodes(problem, n)
+    nlp = StrideNLP(prob_n)
+    x0, p = nlp.lift(problem.x0), np.array([0.5, 0.5])
+    lam = np.random.default_rng(0).normal(size=nlp.ng)
+    grad_f, jac_g, hess_lag = nlp.casadi_functions()
+    points = iter([x0 * (1.0 + 1e-9 * i) for i in range(100)])
+    print(f"grid of {n} nodes ({len(prob_n.node_times)} dynamic, {len(prob_n.groups[1].times)} kinematic): "
+          f"{nlp.ng} rows (every row; each stage keeps the rows it bounds), J_g nnz {nlp.jac_sp.nnz()}, Hessian "
+          f"nnz {nlp.hess_sp.nnz()}; one evaluation at a new point: g {_ms(lambda: nlp.g_value(next(points))):.1f}"
+          f" ms, grad_f + jac_g {_ms(lambda: (x := next(points), grad_f(x, p), jac_g(x, p))):.1f} ms, "
+          f"hess_lag {_ms(lambda: hess_lag(next(points), p, 1.0, lam)):.1f} ms")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--nodes", type=int, default=None, help="time nodes (default: config/solver.yaml)")
     ap.add_argument("--max-time-s", type=float, default=600.0)
-    ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--repeat", type=int, default=3, help="solves of the same problem (the median is reported)")
     args = ap.parse_args()
 
     task = load_task(str(thesis_task_path()))
@@ -54,20 +74,19 @@ def main() -> None:
     problem = build_stride_problem(human, plan, plan_reference(ref, plan, settings), ref.tracked, settings)
     build_s = time.perf_counter() - t0
     nlp = StrideNLP(problem)
-    print(f"stride: L = {plan.step_length_m:.4f} m, T = {T:.4f} s, {len(problem.node_times)} nodes, "
-          f"{nlp.nx} variables ({nlp.n_ctrl_vars} control points + lifted ground wrenches), {nlp.ng} constraints "
-          f"(every row; each stage keeps the rows it bounds), J_g nnz {nlp.jac_sp.nnz()}, "
-          f"Hessian nnz {nlp.hess_sp.nnz()}; problem built in {build_s:.2f} s")
+    print(f"stride: L = {plan.step_length_m:.4f} m, T = {T:.4f} s, {nlp.nx} variables ({nlp.n_ctrl_vars} control "
+          f"points + lifted ground wrenches); problem built in {build_s:.2f} s")
+    grids = {int(st.nodes or settings.nodes) for st in settings.stages}
+    load_ipopt_plugin()
+    with retained_heap(), single_blas_thread():  # as solve_stride runs them
+        for n in sorted(grids):
+            _evaluations(problem, settings, n)
 
-    x, p = nlp.lift(problem.x0), np.array([0.5, 0.5])
-    lam = np.random.default_rng(0).normal(size=nlp.ng)
-    grad_f, jac_g, hess_lag = nlp.casadi_functions()
-    print(f"one evaluation: g {_ms(lambda: nlp.g_value(x)):.1f} ms, grad_f {_ms(lambda: grad_f(x, p)):.1f} ms, "
-          f"jac_g {_ms(lambda: jac_g(x, p)):.1f} ms, hess_lag {_ms(lambda: hess_lag(x, p, 1.0, lam)):.1f} ms")
-
+    totals = []
     for run in range(args.repeat):
         sol = solve_stride(problem, max_wall_time_s=args.max_time_s)
         s = sol.summary
+        totals.append(s.wall_time_s)
         for st in s.stages:
             per_it = st.wall_time_s / st.iterations if st.iterations else float("nan")
             print(f"run {run + 1} stage {st.name:<16} {st.return_status:<28} {st.iterations:5d} iterations "
@@ -75,6 +94,12 @@ def main() -> None:
                   f"violation {st.constraint_violation:.3g}")
         print(f"run {run + 1}: success {s.success}, total {s.wall_time_s:.1f} s (set-up {s.extra['setup_s']:.1f} s), "
               f"{s.iterations} iterations, objective terms {s.objective_terms}; {s.message}")
+        # the physics of each result, recomputed with pinocchio (the checks the tests apply)
+        report = audit_motion(sample_motion(problem, sol.x, s, "bench"), periodicity="stride")
+        print(f"run {run + 1}: audit {'passed' if report.passed else 'FAILED'} "
+              f"({sum(c.passed for c in report.checks)}/{len(report.checks)} checks)")
+    print(f"median total over {len(totals)} run(s): {statistics.median(totals):.1f} s "
+          f"(min {min(totals):.1f}, max {max(totals):.1f})")
     rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     print(f"peak RSS {rss_mb:.0f} MB")
 

@@ -17,6 +17,8 @@ import numpy as np
 from ..formulation.stride import StrideProblem, node_parameters, stride_turn, with_nodes
 from ..model.joints import DOF_NAMES, NDOF
 from ..motion import Motion, SolveStage, SolveSummary
+from .blas_threads import single_blas_thread
+from .heap import retained_heap
 from .nlp import StrideNLP
 from .solution_cache import WarmStart
 
@@ -97,8 +99,9 @@ class _Instance:
     ng: int
 
 
-def _instance(problem: StrideProblem, budget: float, report, rows: np.ndarray | None = None) -> _Instance:
-    nlp = StrideNLP(problem, rows=rows)
+def _instance(problem: StrideProblem, budget: float, report, rows: np.ndarray | None = None,
+              shared: dict | None = None) -> _Instance:
+    nlp = StrideNLP(problem, rows=rows, shared=shared)
     X, w, f, g = nlp.expressions()
     lbg, ubg = nlp.bounds()
     opts = {f"ipopt.{k}": v for k, v in problem.settings.ipopt}
@@ -124,8 +127,29 @@ def _instance(problem: StrideProblem, budget: float, report, rows: np.ndarray | 
 FROM_CACHE = " (from a cached solution)"
 
 
+_ipopt_loaded = False
+
+
+def load_ipopt_plugin() -> None:
+    """Load IPOPT's plugin, and with it MUMPS's OpenBLAS, so that single_blas_thread finds it (once: CasADi warns
+    about a second load)."""
+    global _ipopt_loaded
+    if not _ipopt_loaded:
+        ca.load_nlpsol("ipopt")
+        _ipopt_loaded = True
+
+
 def solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
                  max_wall_time_s: float | None = None, warm: WarmStart | None = None) -> StrideSolution:
+    """Run the stages of ``problem.settings`` (see :func:`_solve_stride`) with the heap kept (solver/heap.py)
+    and one BLAS thread (solver/blas_threads.py)."""
+    load_ipopt_plugin()
+    with retained_heap(), single_blas_thread():
+        return _solve_stride(problem, progress, max_wall_time_s, warm)
+
+
+def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
+                  max_wall_time_s: float | None = None, warm: WarmStart | None = None) -> StrideSolution:
     """Run the stages of ``problem.settings``, each warm-started from the one before.
 
     A stage with its own ``nodes`` runs on that time grid (the same control points): the first stages
@@ -152,6 +176,7 @@ def solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
 
     variants: dict[int, StrideProblem] = {}
     instances: dict[tuple[int, bytes], _Instance] = {}
+    node_functions: dict = {}  # built once, used by every stage's NLP
 
     def instance_for(st) -> _Instance:
         """The solver for a stage: its time grid, and only the rows it bounds."""
@@ -161,7 +186,7 @@ def solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
         rows = StrideNLP.bounded_rows(variants[n], st.constraints, st.torque_limit_scale)
         key = (n, rows.tobytes())
         if key not in instances:
-            instances[key] = _instance(variants[n], budget, report, rows)
+            instances[key] = _instance(variants[n], budget, report, rows, node_functions)
         return instances[key]
 
     if not problem.settings.stages:

@@ -73,35 +73,13 @@ class _NumpyFunction(ca.Callback):
         return [ca.DM(sp, o) for sp, o in zip(self._out_sp, outs)]
 
 
-class _Group:
-    """One node group's mapped SX functions and the index maps that place its derivatives in the NLP's.
+class _NodeFunctions:
+    """The SX functions of one node of a group (value; Jacobian and effort gradient; Hessian of the Lagrangian)
+    and their patterns. They depend on the group's function only, not on its time grid: the stages of a solve
+    share them (building them took ~0.5 s per stage)."""
 
-    A node's inputs are z = (q, q', q'') (a linear map of the control points) and, for the dynamic group, its
-    own lifted variables w (the ground wrench, 6 per node, columns ``col_offset + 6 k ...`` of x).
-    """
-
-    def __init__(self, group, basis, n: int, row_offset: int, col_offset: int, threads: int,
-                 gauss_newton_effort: bool = False):
-        self.group = group
-        self.N = N = len(group.times)
-        self.params = group.params
-        self.effort_weights = group.effort_weights
-        B = np.stack(basis.matrices(group.times), axis=0)  # (3, N, n)
-        self.B = B
-        # Each node sees 4 consecutive control points (its knot span's); at a knot one of the 4 has a zero
-        # basis value, kept as a structural entry so every node has the same shape.
-        nz_cols = [np.flatnonzero(np.any(np.abs(B[:, k, :]) > 0.0, axis=0)) for k in range(N)]
-        first = np.array([min(int(c[0]), n - 4) for c in nz_cols])
-        for k, c in enumerate(nz_cols):
-            assert first[k] <= c[0] and c[-1] < first[k] + 4, "a node's basis spans more than 4 control points"
-        self.first = first
-        # the nodes grouped by their first control point (the knot span): node blocks are summed per span
-        self.span_order = np.argsort(first, kind="stable")
-        self.span_first, self.span_starts = np.unique(first[self.span_order], return_index=True)
-        self.Bsup = np.stack([B[:, k, first[k]:first[k] + 4] for k in range(N)], axis=1)  # (3, N, 4)
-
-        self.nw = nw = group.n_lift
-        self.col_offset = col_offset
+    def __init__(self, group, gauss_newton_effort: bool):
+        nw = group.n_lift
         z = ca.SX.sym("z", NZ)
         w = ca.SX.sym("w", nw)
         p = ca.SX.sym("p", group.params.shape[0])
@@ -122,6 +100,7 @@ class _Group:
         # group with lifted variables it is formed in hess_lag from the torque Jacobian J with numpy's batched
         # matrix product: as SX, J'J was 806 k of the dynamic node Hessian's 1.18 M instructions.
         self.numeric_gauss_newton = bool(gauss_newton_effort and nw and tau_n.numel())
+        self.n_tau, self.jt_flat, self.hess_flat = 0, None, None
         if self.numeric_gauss_newton:
             jac_out.append(jt)
             self.n_tau = int(tau_n.numel())
@@ -134,10 +113,9 @@ class _Group:
             hess, _ = ca.hessian(ca.dot(lam, g) + sig * effort, zw)
         ins = [z, w, p] if nw else [z, p]
         name = group.name
-        self.node_functions = (ca.Function(f"{name}_val", ins, [g, effort]),
-                               ca.Function(f"{name}_jac", ins, jac_out),
-                               ca.Function(f"{name}_hess", ins + [lam, sig], [hess]))
-        self.f_val, self.f_jac, self.f_hess = (f.map(N, "thread", threads) for f in self.node_functions)
+        self.functions = (ca.Function(f"{name}_val", ins, [g, effort]),
+                          ca.Function(f"{name}_jac", ins, jac_out),
+                          ca.Function(f"{name}_hess", ins + [lam, sig], [hess]))
         self.jac_sp_node = jac.sparsity()
         # A group with lifted variables is assembled from dense node Hessians (see hess_lag): the SX function's
         # nonzeros are placed into them (column-major; symmetric, so either order).
@@ -148,6 +126,52 @@ class _Group:
             self.hess_sp_node = ca.Sparsity.dense(nzw, nzw)
         else:
             self.hess_sp_node = hess.sparsity()
+
+
+class _Group:
+    """One node group's mapped SX functions and the index maps that place its derivatives in the NLP's.
+
+    A node's inputs are z = (q, q', q'') (a linear map of the control points) and, for the dynamic group, its
+    own lifted variables w (the ground wrench, 6 per node, columns ``col_offset + 6 k ...`` of x).
+    """
+
+    def __init__(self, group, basis, n: int, row_offset: int, col_offset: int, threads: int,
+                 gauss_newton_effort: bool = False, shared: dict | None = None):
+        self.group = group
+        self.N = N = len(group.times)
+        self.params = group.params
+        self.effort_weights = group.effort_weights
+        B = np.stack(basis.matrices(group.times), axis=0)  # (3, N, n)
+        self.B = B
+        # Each node sees 4 consecutive control points (its knot span's); at a knot one of the 4 has a zero
+        # basis value, kept as a structural entry so every node has the same shape.
+        nz_cols = [np.flatnonzero(np.any(np.abs(B[:, k, :]) > 0.0, axis=0)) for k in range(N)]
+        first = np.array([min(int(c[0]), n - 4) for c in nz_cols])
+        for k, c in enumerate(nz_cols):
+            assert first[k] <= c[0] and c[-1] < first[k] + 4, "a node's basis spans more than 4 control points"
+        self.first = first
+        # the nodes grouped by their first control point (the knot span): node blocks are summed per span
+        self.span_order = np.argsort(first, kind="stable")
+        self.span_first, self.span_starts = np.unique(first[self.span_order], return_index=True)
+        self.Bsup = np.stack([B[:, k, first[k]:first[k] + 4] for k in range(N)], axis=1)  # (3, N, 4)
+
+        self.nw = nw = group.n_lift
+        self.col_offset = col_offset
+        # ``shared``: the node functions already built in this solve, by group function (the stages' grids
+        # differ, their node functions do not)
+        key = (id(group.function), gauss_newton_effort)
+        entry = shared.get(key) if shared is not None else None
+        if entry is None or entry[0] is not group.function:
+            entry = (group.function, _NodeFunctions(group, gauss_newton_effort))
+            if shared is not None:
+                shared[key] = entry
+        built = entry[1]
+        self.R = R = built.R
+        self.numeric_gauss_newton, self.n_tau, self.jt_flat = built.numeric_gauss_newton, built.n_tau, built.jt_flat
+        self.hess_dense, self.hess_flat = built.hess_dense, built.hess_flat
+        self.jac_sp_node, self.hess_sp_node = built.jac_sp_node, built.hess_sp_node
+        self.node_functions = built.functions
+        self.f_val, self.f_jac, self.f_hess = (f.map(N, "thread", threads) for f in self.node_functions)
         self.row_offset = row_offset
         self.lift_rows = group.rows.slice("ground_wrench") if nw else None
 
@@ -198,7 +222,8 @@ class StrideNLP:
     travels.
     """
 
-    def __init__(self, problem: StrideProblem, threads: int = 2, rows: np.ndarray | None = None):
+    def __init__(self, problem: StrideProblem, threads: int = 2, rows: np.ndarray | None = None,
+                 shared: dict | None = None):
         selected = rows
         self.problem = problem
         n = problem.basis.n_ctrl
@@ -209,7 +234,7 @@ class StrideNLP:
         col = self.n_ctrl_vars
         for grp in problem.groups:
             gr = _Group(grp, problem.basis, n, offset, col, threads,
-                        gauss_newton_effort=problem.settings.effort_hessian == "gauss_newton")
+                        gauss_newton_effort=problem.settings.effort_hessian == "gauss_newton", shared=shared)
             self.groups.append(gr)
             offset += gr.R * gr.N
             col += gr.N * gr.nw
