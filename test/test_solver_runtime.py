@@ -1,6 +1,8 @@
 """The process settings a solve runs under (solver/blas_threads.py, solver/heap.py)."""
 from __future__ import annotations
 
+import subprocess
+import sys
 import threading
 
 import numpy as np
@@ -23,8 +25,13 @@ def test_single_blas_thread_sets_one_thread_in_every_loaded_openblas_and_restore
     assert [int(get()) for _, get in libs] == before
 
 
-def _in_heap(a: np.ndarray) -> bool:
-    """Whether the array's memory lies in the process's brk heap (not in a mapping of its own)."""
+_HEAP_PROBE = r"""
+import numpy as np
+from jog_prediction.solver.heap import retained_heap
+
+
+def in_heap(a):
+    # whether the array's memory lies in the process's brk heap, not in a mapping of its own
     addr = a.ctypes.data
     with open("/proc/self/maps") as fh:
         for line in fh:
@@ -35,18 +42,20 @@ def _in_heap(a: np.ndarray) -> bool:
     return False
 
 
-def test_retained_heap_serves_large_blocks_from_the_heap_and_gives_the_defaults_back():
-    size = 64 * 1024 * 1024 // 8  # 64 MB: glibc maps a block this large on its own by default
-    a = np.ones(size)
-    assert not _in_heap(a)
-    del a
-    with retained_heap():
-        a = np.ones(size)
-        assert _in_heap(a)
-        del a
-    a = np.ones(size)
-    assert not _in_heap(a)  # the defaults are back
-    del a
+size = 64 * 1024 * 1024 // 8  # 64 MB: glibc maps a block this large on its own by default
+a = np.ones(size); outside = in_heap(a); del a
+with retained_heap():
+    a = np.ones(size); inside = in_heap(a); del a
+    b = np.ones(2 * size); inside_larger = in_heap(b); del b
+c = np.ones(size); after = in_heap(c); del c  # the defaults again, the heap trimmed
+print(outside, inside, inside_larger, after)
+"""
+
+
+def test_retained_heap_serves_large_blocks_from_the_heap():
+    """In a fresh process (a long test session's heap may already hold a free block this large)."""
+    out = subprocess.run([sys.executable, "-c", _HEAP_PROBE], capture_output=True, text=True, check=True).stdout
+    assert out.split() == ["False", "True", "True", "False"]
 
 
 def test_retained_heap_is_reentrant_and_numpy_still_computes_inside_it():
