@@ -125,7 +125,7 @@ ipopt:
   acceptable_tol: 1.0e-3
   acceptable_constr_viol_tol: 1.0e-3
   max_iter: 1000
-  max_wall_time_s: 1800.0  # the full solve takes ~2-3 min on this 2-core machine (bench/solve_stride.py)
+  max_wall_time_s: 1800.0  # the full solve takes ~1 min on this 2-core machine (bench/solve_stride.py)
   mumps_pivot_order: 0         # AMD: the automatic default was ~30x slower here (design/solver-notes.md)
   # No maximum-weight matching before the ordering (MUMPS ICNTL(6), default 7 = automatic): on the final stage's KKT
   # system (13.7k rows, 1.36M nonzeros) the search direction took 1.2 s per iteration with it, 0.3-0.5 s without.
