@@ -6,12 +6,12 @@ reports every status event with its CLOCK_MONOTONIC receive time. Each test gets
 ROS_DOMAIN_ID in 100..200 and localhost-only discovery, every wait is bounded, and every process is
 terminated in a ``finally``.
 
-The stride solve does not converge yet, so a real solve ends ``failed`` (time limit) and the node's success
-path cannot be reached through ``predict()``. That path is tested on its own (test_publication_path_...):
-a Motion built from the real human model (a standing posture; torques from pinocchio's RNEA minus the
-ground reaction, half the weight under each sole) goes through ``MotionOutput.deliver`` -- the function the
-node calls on success -- into a subscriber in another process and into a bag read back with rosbags. Once the
-solve converges, test_real_solve_... is the place to add the end-to-end success check.
+A real solve goes through the node end to end in test_the_thesis_task_succeeds_through_the_node_into_a_bag
+(from the session's cached solution: one stage). The node's success path is also tested on its own
+(test_publication_path_...): a Motion built from the real human model (a standing posture; torques from
+pinocchio's RNEA minus the ground reaction, half the weight under each sole) goes through
+``MotionOutput.deliver`` -- the function the node calls on success -- into a subscriber in another process and
+into a bag read back with rosbags.
 """
 from __future__ import annotations
 
