@@ -10,7 +10,6 @@ happened, converged or not.
 from __future__ import annotations
 
 import argparse
-import gc
 import resource
 import statistics
 import time
@@ -82,7 +81,6 @@ def main() -> None:
     with retained_heap(), single_blas_thread():  # as solve_stride runs them
         for n in sorted(grids):
             _evaluations(problem, settings, n)
-        gc.collect()  # the evaluation NLPs and their callbacks refer to each other: free them before the solves
 
     totals = []
     for run in range(args.repeat):

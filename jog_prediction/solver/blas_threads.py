@@ -11,9 +11,8 @@ from __future__ import annotations
 
 import ctypes
 import os
-import threading
-from contextlib import contextmanager
-from typing import Iterator
+
+from .process_setting import ProcessSetting
 
 # (setter, getter) of the OpenBLAS builds on PyPI: the reference name (CasADi's bundled copy) and numpy's
 # scipy-openblas with its symbol prefix and 64-bit integer suffix
@@ -43,29 +42,26 @@ def _loaded_openblas() -> list[tuple[ctypes._CFuncPtr, ctypes._CFuncPtr]]:
     return found
 
 
-_lock = threading.Lock()
-_active = 0
 _restore: list[tuple[ctypes._CFuncPtr, int]] = []
 
 
-@contextmanager
-def single_blas_thread() -> Iterator[None]:
-    """Run the body with one OpenBLAS thread. Call it after IPOPT's plugin is loaded (casadi.load_nlpsol), so
-    that MUMPS's OpenBLAS is among the loaded ones."""
-    global _active
-    with _lock:
-        _active += 1
-        if _active == 1:
-            _restore.clear()
-            for setter, getter in _loaded_openblas():
-                _restore.append((setter, int(getter())))
-                setter(1)
-    try:
-        yield
-    finally:
-        with _lock:
-            _active -= 1
-            if _active == 0:
-                for setter, count in _restore:
-                    setter(count)
-                _restore.clear()
+def _one_thread() -> None:
+    _restore.clear()
+    for setter, getter in _loaded_openblas():
+        _restore.append((setter, int(getter())))
+        setter(1)
+
+
+def _restore_threads() -> None:
+    for setter, count in _restore:
+        setter(count)
+    _restore.clear()
+
+
+_SETTING = ProcessSetting(_one_thread, _restore_threads)
+
+
+def single_blas_thread():
+    """Context: one OpenBLAS thread while any solve runs. Enter it after IPOPT's plugin is loaded
+    (casadi.load_nlpsol), so that MUMPS's OpenBLAS is among the loaded ones."""
+    return _SETTING.held()

@@ -12,9 +12,8 @@ from __future__ import annotations
 
 import ctypes
 import ctypes.util
-import threading
-from contextlib import contextmanager
-from typing import Iterator
+
+from .process_setting import ProcessSetting
 
 # mallopt parameters (malloc.h)
 _M_TRIM_THRESHOLD, _M_TOP_PAD, _M_MMAP_THRESHOLD, _M_MMAP_MAX = -1, -2, -3, -4
@@ -36,27 +35,24 @@ def _glibc():
 
 
 _LIBC = _glibc()
-_lock = threading.Lock()
-_active = 0  # solves running (nested, or in several threads): the defaults return after the last one
 
 
-@contextmanager
-def retained_heap() -> Iterator[None]:
-    global _active
-    if _LIBC is None:
-        yield
-        return
-    with _lock:
-        _active += 1
-        if _active == 1:
-            for param, value in _RETAINED.items():
-                _LIBC.mallopt(param, value)
-    try:
-        yield
-    finally:
-        with _lock:
-            _active -= 1
-            if _active == 0:
-                for param, value in _DEFAULTS.items():
-                    _LIBC.mallopt(param, value)
-                _LIBC.malloc_trim(0)
+def _retain() -> None:
+    if _LIBC is not None:
+        for param, value in _RETAINED.items():
+            _LIBC.mallopt(param, value)
+
+
+def _release() -> None:
+    if _LIBC is not None:
+        for param, value in _DEFAULTS.items():
+            _LIBC.mallopt(param, value)
+        _LIBC.malloc_trim(0)
+
+
+_SETTING = ProcessSetting(_retain, _release)
+
+
+def retained_heap():
+    """Context: the heap kept while any solve runs (see the module's docstring)."""
+    return _SETTING.held()

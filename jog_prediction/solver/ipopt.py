@@ -7,7 +7,6 @@ function, which may return True to stop the solve (cancel). Failures carry IPOPT
 from __future__ import annotations
 
 import dataclasses
-import gc
 import time
 from dataclasses import dataclass
 from typing import Callable
@@ -146,13 +145,7 @@ def solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
     and one BLAS thread (solver/blas_threads.py)."""
     load_ipopt_plugin()
     with retained_heap(), single_blas_thread():
-        try:
-            return _solve_stride(problem, progress, max_wall_time_s, warm)
-        finally:
-            # Each stage's NLP and its CasADi callbacks refer to each other (the callbacks call the NLP's
-            # bound methods), so its ~0.4 GB of functions and buffers waited for the cyclic collector: three
-            # solves in one process peaked at 1.27 GB instead of 1.04 GB. Collecting here costs ~0.07 s.
-            gc.collect()
+        return _solve_stride(problem, progress, max_wall_time_s, warm)
 
 
 def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,

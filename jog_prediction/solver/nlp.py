@@ -18,6 +18,8 @@ of node terms handled like the constraints. (w1, w2) are the NLP parameters, so 
 """
 from __future__ import annotations
 
+import weakref
+
 import casadi as ca
 import numpy as np
 
@@ -28,13 +30,23 @@ NZ = 3 * NDOF
 
 
 class _NumpyFunction(ca.Callback):
-    """A CasADi Function whose value is computed by a Python callable on numpy arrays."""
+    """A CasADi Function whose value is computed by a bound method of a StrideNLP on numpy arrays.
+
+    It holds the method weakly: the NLP keeps its callbacks alive (CasADi needs them while its solvers run), and
+    a strong reference back made each stage's NLP a reference cycle whose ~0.4 GB of functions and buffers
+    waited for the cyclic collector (three solves in one process peaked at 1.27 GB instead of 1.04 GB)."""
 
     def __init__(self, name: str, in_sp: list[ca.Sparsity], out_sp: list[ca.Sparsity], fn, in_names, out_names):
         ca.Callback.__init__(self)
-        self._in_sp, self._out_sp, self._fn = in_sp, out_sp, fn
+        self._in_sp, self._out_sp, self._method = in_sp, out_sp, weakref.WeakMethod(fn)
         self._in_names, self._out_names = in_names, out_names
         self.construct(name, {})
+
+    def _fn(self, *args):
+        method = self._method()
+        if method is None:
+            raise RuntimeError(f"{self.name()}: its StrideNLP no longer exists (keep the NLP while using its functions)")
+        method(*args)
 
     def get_n_in(self):
         return len(self._in_sp)
