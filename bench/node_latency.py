@@ -7,7 +7,8 @@ ROS_DOMAIN_ID, localhost only), publishes the thesis task from this process and 
 monotonic clock: publish -> ``accepted`` status, ``accepted`` -> first ``/jog_planner/trajectory`` message, the
 solve time the node reports (``solve_time_s``: the staged IPOPT solve, set-up included), and the difference:
 what the node adds around the solve (model, plan and problem build, sampling, the pinocchio audit, the
-messages). The issue's target for that difference: 0.3 s.
+messages). The issue's target for that difference: 0.3 s. The task is published after the node's start-up
+warm-up (``warm_up`` in config/planner.yaml), whose time is printed on its own.
 """
 from __future__ import annotations
 
@@ -90,6 +91,19 @@ def main() -> None:
                 raise SystemExit(f"the node did not come up; its log:\n{open(work / 'node.log').read()}")
             time.sleep(0.1)
         time.sleep(1.0)  # let discovery of the latched topics settle
+        # the node's start-up warm-up (config/planner.yaml warm_up) is start-up, not part of a request
+        warm_line = None
+        while warm_line is None:
+            log.flush()
+            text = open(work / "node.log").read()
+            warm_line = next((ln for ln in text.splitlines() if "warmed up in" in ln or "warm-up failed" in ln), None)
+            if warm_line is None and "warm_up=False" in text:
+                warm_line = "warm-up off"
+            if warm_line is None:
+                if time.monotonic() > deadline or node_proc.poll() is not None:
+                    raise SystemExit(f"the node did not warm up; its log:\n{text}")
+                time.sleep(0.1)
+        print(f"node start-up: {warm_line.split('] ')[-1]}")
         times["published"] = time.monotonic()
         pub.publish(String(data=json.dumps(task)))
         if not done.wait(args.timeout_s):

@@ -10,6 +10,7 @@ at every published sample) passes; otherwise ``result.motion`` is None and ``res
 from __future__ import annotations
 
 import dataclasses
+import functools
 import time
 from dataclasses import dataclass
 
@@ -17,13 +18,14 @@ from jog_msgs_py.task import JogTask
 
 from .analysis.audit import AuditReport, audit_motion
 from .formulation.settings import FormulationSettings
-from .formulation.stride import build_stride_problem, plan_reference
+from .formulation.stride import StrideProblem, build_stride_problem, plan_reference, with_nodes
 from .gait.feet import FootLayout
 from .gait.plan import GaitPlan, make_gait_plan
 from .model.builder import HumanModel, Loads, Subject, build_human_model
 from .motion import Motion, SolveSummary
 from .reference import load_reference_stride
-from .solver.ipopt import ProgressFn, sample_motion, solve_stride
+from .solver.ipopt import ProgressFn, load_ipopt_plugin, sample_motion, solve_stride
+from .solver.nlp import StrideNLP
 from .solver.solution_cache import SolutionCache
 
 SUPPORTED = {"formulation": ("stride",), "path": ("straight", "cw", "ccw")}
@@ -49,6 +51,41 @@ def _failure(task: JogTask, message: str, started: float, **extra) -> Prediction
     return Prediction(task=task, summary=summary, **extra)
 
 
+@functools.lru_cache(maxsize=4)
+def _human_model(subject: Subject, loads: Loads) -> HumanModel:
+    """The model of a subject with loads, kept for the next tasks (0.07 s a build; the node functions built
+    from it are kept by the same object: formulation/stride.py)."""
+    return build_human_model(subject, loads)
+
+
+def _problem_for(task: JogTask) -> tuple[HumanModel, GaitPlan, StrideProblem]:
+    human = _human_model(Subject(task.subject.stature_m, task.subject.mass_kg, task.subject.sex),
+                         Loads(backpack_kg=task.loads.backpack_kg, left_hand_kg=task.loads.left_hand_kg))
+    plan = make_gait_plan(**task.gait_plan_kwargs(), foot_layout=FootLayout.from_model(human))
+    reference = load_reference_stride(human)
+    settings = FormulationSettings.load(overrides={"control_points": task.solver.control_points,
+                                                   "nodes": task.solver.nodes})
+    ipopt = dict(settings.ipopt)
+    ipopt["tol"] = task.solver.tolerance
+    ipopt["constr_viol_tol"] = min(float(ipopt.get("constr_viol_tol", task.solver.tolerance)), task.solver.tolerance)
+    settings = dataclasses.replace(settings, ipopt=tuple(sorted(ipopt.items())), max_wall_time_s=task.solver.max_time_s)
+    problem = build_stride_problem(human, plan, plan_reference(reference, plan, settings), reference.tracked, settings)
+    return human, plan, problem
+
+
+def warm_up(task: JogTask) -> float:
+    """Prepare, without solving, what a solve of ``task`` and of tasks with its subject and loads first builds:
+    IPOPT's plugin, the model, the node functions and their derivatives on every stage's grid. Returns the
+    seconds it took. The node calls it at start-up, so that its first request pays for the solve alone."""
+    started = time.perf_counter()
+    load_ipopt_plugin()
+    _, _, problem = _problem_for(task)
+    for st in problem.settings.stages:
+        n = int(st.nodes or problem.settings.nodes)
+        StrideNLP(problem if n == problem.settings.nodes else with_nodes(problem, n))
+    return time.perf_counter() - started
+
+
 def predict(task: JogTask, progress: ProgressFn | None = None, sample_rate_hz: float | None = None,
             cache: SolutionCache | None | bool = True) -> Prediction:
     """Plan, solve, sample at ``sample_rate_hz`` (default config/solver.yaml) and audit those samples.
@@ -66,19 +103,7 @@ def predict(task: JogTask, progress: ProgressFn | None = None, sample_rate_hz: f
         if value not in allowed:
             return _failure(task, f"{field_name} {value!r} is not implemented yet (supported: {', '.join(allowed)})",
                             started)
-    human: HumanModel = build_human_model(
-        Subject(task.subject.stature_m, task.subject.mass_kg, task.subject.sex),
-        Loads(backpack_kg=task.loads.backpack_kg, left_hand_kg=task.loads.left_hand_kg))
-    plan = make_gait_plan(**task.gait_plan_kwargs(), foot_layout=FootLayout.from_model(human))
-    reference = load_reference_stride(human)
-    settings = FormulationSettings.load(overrides={"control_points": task.solver.control_points,
-                                                   "nodes": task.solver.nodes})
-    ipopt = dict(settings.ipopt)
-    ipopt["tol"] = task.solver.tolerance
-    ipopt["constr_viol_tol"] = min(float(ipopt.get("constr_viol_tol", task.solver.tolerance)), task.solver.tolerance)
-    settings = dataclasses.replace(settings, ipopt=tuple(sorted(ipopt.items())), max_wall_time_s=task.solver.max_time_s)
-    T, v = plan.stride_time_s, plan.speed_mps
-    problem = build_stride_problem(human, plan, plan_reference(reference, plan, settings), reference.tracked, settings)
+    human, plan, problem = _problem_for(task)
     warm = None
     if cache is not None:
         warm = cache.load(problem) or cache.load_nearest(problem)

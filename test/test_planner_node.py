@@ -268,6 +268,8 @@ class Graph:
         self.env = _env(self.domain)
         self.bag_dir = tmp_path / "bags"
         self.node_log = open(tmp_path / "node.log", "w+")
+        if not motion and not any(p.startswith("warm_up:=") for p in params):
+            params = ("warm_up:=false", *params)  # ~2 s of CPU per node; the solving graph keeps the default
         self.node = subprocess.Popen([str(BIN / "planner_node"), "--ros-args", "-p", f"bag_dir:={self.bag_dir}",
                                       *[a for p in params for a in ("-p", p)]],
                                      env=self.env, cwd=tmp_path, stdout=self.node_log, stderr=subprocess.STDOUT)
@@ -425,6 +427,7 @@ def test_the_thesis_task_succeeds_through_the_node_into_a_bag(solved, tmp_path):
         g.close()
     bag = g.bag_dir / "node_thesis"
     assert done["bag_path"] == str(bag)
+    assert "warmed up in" in g.log(), g.log()  # the default: the worker prepared the default subject first
     kinds = g.lines.events_of("node_thesis")
     assert kinds[0] == "accepted" and kinds[-1] == "succeeded" and set(kinds[1:-1]) == {"progress"}
     want = {T.ROBOT_DESCRIPTION.name: 1, T.TRAJECTORY.name: 1, T.RESULT.name: 1, T.JOINT_STATES.name: n,

@@ -7,7 +7,7 @@ from typing import Any, Mapping
 
 import yaml
 
-from ..resources import config_path
+from ..resources import config_path, read_parsed
 
 
 @dataclass(frozen=True)
@@ -70,8 +70,7 @@ class FormulationSettings:
 
     @classmethod
     def load(cls, path: str | None = None, overrides: Mapping[str, Any] | None = None) -> "FormulationSettings":
-        with open(path or config_path("solver.yaml")) as fh:
-            cfg = yaml.safe_load(fh)
+        cfg = read_parsed(path or config_path("solver.yaml"), yaml.safe_load, "yaml")
         form = dict(cfg.get("formulation", {}))
         ipopt = dict(cfg.get("ipopt", {}))
         wall = float(ipopt.pop("max_wall_time_s", cls.max_wall_time_s))

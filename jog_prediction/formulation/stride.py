@@ -28,6 +28,9 @@ pressure at the ZMP, between the feet.)
 from __future__ import annotations
 
 import dataclasses
+import threading
+import weakref
+from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Callable, Sequence
 
@@ -310,6 +313,32 @@ def node_parameters(plan: GaitPlan, t: float, settings: FormulationSettings) -> 
         ds_half_w = 0.5 * plan.foot_layout.foot_width_m - settings.zmp_lateral_inset_m
     return np.concatenate([cL, cR, [is_double, left_share], centre, e, [s_min, s_max, half_w], [float(len(feet))],
                            [ds_lo, ds_hi, ds_half_w]])
+
+
+# The node functions of the last few models: they depend on the model and three settings, not on the plan, and
+# building them (symbolic inverse dynamics) was ~0.2 s of every problem build. The same function objects also let
+# the solver reuse their derivatives across solves (solver/nlp.py). Keyed by the model object: a HumanModel is
+# not changed after build_human_model returns it.
+_NODE_FUNCTIONS: "OrderedDict[tuple, tuple[weakref.ref, tuple]]" = OrderedDict()
+_NODE_FUNCTIONS_LOCK = threading.Lock()
+_NODE_FUNCTIONS_KEPT = 4
+
+
+def _cached_node_functions(human: HumanModel, settings: FormulationSettings):
+    key = (id(human), bool(settings.strength_effort_cap), float(settings.double_support_fz_regularisation_bw),
+           float(settings.friction_pyramid_mu))
+    with _NODE_FUNCTIONS_LOCK:
+        entry = _NODE_FUNCTIONS.get(key)
+        if entry is not None and entry[0]() is human:
+            _NODE_FUNCTIONS.move_to_end(key)
+            return entry[1]
+    built = _node_functions(human, SymbolicModel(human.model), load_torque_limits(human.subject.mass_kg),
+                            load_strength_model(human.subject.mass_kg), settings)
+    with _NODE_FUNCTIONS_LOCK:
+        _NODE_FUNCTIONS[key] = (weakref.ref(human), built)
+        while len(_NODE_FUNCTIONS) > _NODE_FUNCTIONS_KEPT:
+            _NODE_FUNCTIONS.popitem(last=False)
+    return built
 
 
 def _node_functions(human: HumanModel, sym: SymbolicModel, torque: TorqueLimits, strength: StrengthModel,
@@ -611,10 +640,7 @@ def build_stride_problem(human: HumanModel, plan: GaitPlan, reference: Reference
     settings = settings or FormulationSettings.load()
     T = plan.duration_s
     basis = BSplineBasis.clamped_uniform(settings.control_points, T)
-    sym = SymbolicModel(human.model)
-    torque = load_torque_limits(human.subject.mass_kg)
-    strength = load_strength_model(human.subject.mass_kg)
-    dyn_rows, dyn_fn, kin_rows, kin_fn, sample_fn = _node_functions(human, sym, torque, strength, settings)
+    dyn_rows, dyn_fn, kin_rows, kin_fn, sample_fn = _cached_node_functions(human, settings)
     t_nodes = _time_nodes(plan, settings.nodes, settings.transfer_refinement_s, basis.interior_knots())
     t_kin = _kinematic_times(plan, t_nodes, settings.kinematic_rate_hz)
     groups = (_group("dynamic", dyn_fn, dyn_rows, t_nodes, plan, settings, _dynamic_bounds, effort=True),

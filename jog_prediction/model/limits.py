@@ -31,7 +31,7 @@ from jog_prediction.model.joints import (
     NDOF,
     ROOT_DOF_NAMES,
 )
-from jog_prediction.resources import config_path
+from jog_prediction.resources import config_path, read_parsed
 
 try:  # CasADi is a hard dependency of the solver, but the limits are also useful without it
     import casadi as _ca
@@ -306,8 +306,7 @@ _UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG,
 
 def _read_yaml(path: Path) -> dict:
     try:
-        with open(path, encoding="utf-8") as fh:
-            data = yaml.load(fh, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
+        data = read_parsed(path, lambda fh: yaml.load(fh, Loader=_UniqueKeyLoader), "strict yaml")  # noqa: S506
     except yaml.YAMLError as exc:
         raise ValueError(f"{path}: not valid YAML: {exc}") from exc
     if not isinstance(data, dict):

@@ -15,9 +15,11 @@ A thin adapter over :func:`jog_prediction.pipeline.predict`:
 * ``/jog_planner/cancel`` (std_msgs/String: a task id): a queued task is removed and answered ``cancelled``
   at once; for the running task the progress callback returns True, IPOPT stops at its next iteration and
   the node answers ``cancelled``.
-* On success (:meth:`MotionOutput.deliver`, the one publication path): the bag ``<bag_dir>/<id>/`` is
-  written with :func:`write_motion_bag` when ``record`` is true, then ``/robot_description``,
-  ``/jog_planner/trajectory`` and ``/jog_planner/result`` (transient_local) are published, then
+* Before the first task the worker warms up when ``warm_up`` is true (``pipeline.warm_up``: the default
+  subject's model, node functions and derivatives), so that a request waits for its solve, not for set-up.
+* On success (:meth:`MotionOutput.deliver`, the one publication path): ``/robot_description`` and
+  ``/jog_planner/trajectory`` (transient_local) are published, then the bag ``<bag_dir>/<id>/`` is written
+  with :func:`write_motion_bag` when ``record`` is true, then ``/jog_planner/result`` (transient_local), then
   ``/joint_states``, ``/jog_planner/grf/left|right``, ``/jog_planner/zmp`` and ``/jog_planner/skeleton``
   (MarkerArray) are streamed at the motion's pace with stamps in motion time (start =
   ``result.start_stamp_ns``, the same stamps as in the bag).
@@ -30,6 +32,7 @@ or ``--params-file FILE``.
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import sys
 import threading
@@ -105,6 +108,7 @@ class PlannerConfig:
     max_solve_time_s: float
     queue_size: int
     default_subject: dict[str, Any]
+    warm_up: bool = True
 
     @classmethod
     def from_parameters(cls, values: Mapping[str, Any]) -> "PlannerConfig":
@@ -130,13 +134,16 @@ class PlannerConfig:
         qsize = values["queue_size"]
         if isinstance(qsize, bool) or not isinstance(qsize, int) or qsize < 0:
             raise ValueError(f"parameter queue_size must be an integer >= 0, got {qsize!r}")
+        warm = values.get("warm_up", True)
+        if not isinstance(warm, bool):
+            raise ValueError(f"parameter warm_up must be true or false, got {warm!r}")
         subject = {k: values[f"default_subject.{k}"] for k in SUBJECT_FIELDS}
         try:
             SubjectSpec(**subject)
         except TaskValidationError as e:
             raise ValueError(f"parameter default_subject.{e.field}: {e.message}") from None
         return cls(bag_dir=Path(bag_dir).expanduser().absolute(), record=record, sample_rate_hz=rate,
-                   max_solve_time_s=max_time, queue_size=qsize, default_subject=subject)
+                   max_solve_time_s=max_time, queue_size=qsize, default_subject=subject, warm_up=warm)
 
 
 def parse_task(text: Any, config: PlannerConfig) -> JogTask:
@@ -190,14 +197,16 @@ class MotionOutput:
 
     def deliver(self, motion, status_events: Sequence[StatusEvent] = (), *,
                 stop: Callable[[], bool] | None = None, pace: bool = True) -> tuple[Succeeded, ResultSummary]:
-        """Record (when ``record``) and publish a solved motion; return the ``succeeded`` event (not yet
-        published: the caller puts it on /jog_planner/status) and the result summary.
+        """Publish a solved motion, record it (when ``record``) and stream its samples; return the ``succeeded``
+        event (not yet published: the caller puts it on /jog_planner/status) and the result summary.
 
-        Order: the bag (written under a temporary name, renamed when complete; its status topic holds
-        ``status_events`` + the succeeded event), then the latched topics (robot_description, trajectory,
-        result), then every sample of joint_states / grf left / grf right / zmp / skeleton, paced at the
-        motion's own time when ``pace`` (a whole stride is then played once, in real time), stamped
-        start + time_s.
+        Order: ``/robot_description`` and ``/jog_planner/trajectory`` (transient_local) first, as soon as the
+        audited motion exists (what a controller waits for; the bag took ~0.2 s more before it); then the bag
+        (written under a temporary name, renamed when complete; its status topic holds ``status_events`` + the
+        succeeded event); then ``/jog_planner/result`` (with the bag's path); then every sample of
+        joint_states / grf left / grf right / zmp / skeleton, paced at the motion's own time when ``pace`` (a
+        whole stride is then played once, in real time), stamped start + time_s. A bag that cannot be written
+        raises after the trajectory is out: the caller reports ``failed`` with the reason, no result.
         ``stop()`` returning True ends the stream early (node shutdown)."""
         from jog_msgs_py import conversions as C
         from jog_prediction.analysis.skeleton import skeleton_from_motion
@@ -205,6 +214,8 @@ class MotionOutput:
 
         cfg = self.config
         t0 = time.time_ns()
+        self.robot_description.publish(C.string_message(motion.urdf))
+        self.trajectory.publish(C.joint_trajectory(motion, t0))
         bag_path = str(cfg.bag_dir / motion.task_id) if cfg.record else None
         summary = ResultSummary.from_motion(motion, start_stamp_ns=t0, bag_path=bag_path)
         succeeded = Succeeded(id=motion.task_id, bag_path=bag_path, solve_time_s=summary.solve_time_s)
@@ -216,8 +227,6 @@ class MotionOutput:
                 summary = dataclasses.replace(summary, bag_path=bag_path)
                 succeeded = Succeeded(id=motion.task_id, bag_path=bag_path, solve_time_s=summary.solve_time_s,
                                       stamp_ns=succeeded.stamp_ns)
-        self.robot_description.publish(C.string_message(motion.urdf))
-        self.trajectory.publish(C.joint_trajectory(motion, t0))
         self.result.publish(summary.to_msg())
         states = C.joint_states(motion, t0)
         left = C.wrenches(motion.grf_left, motion.time_s, t0)
@@ -289,7 +298,7 @@ class PlannerNode:
         self._worker.start()
         c = self.config
         self.log.info(f"ready: bag_dir={c.bag_dir} record={c.record} sample_rate_hz={c.sample_rate_hz:g} "
-                      f"max_solve_time_s={c.max_solve_time_s:g} queue_size={c.queue_size} "
+                      f"max_solve_time_s={c.max_solve_time_s:g} queue_size={c.queue_size} warm_up={c.warm_up} "
                       f"default_subject={c.default_subject}")
 
     # ---- status --------------------------------------------------------------------------------------------
@@ -364,7 +373,21 @@ class PlannerNode:
             self.log.error(f"cancel message: internal error {type(exc).__name__}: {exc}")
 
     # ---- the worker ----------------------------------------------------------------------------------------
+    def _warm_up(self) -> None:
+        """Build, before the first request, what every solve of the default subject first builds (IPOPT's
+        plugin, the model, its node functions and their derivatives: ~2 s, formerly paid by the first task)."""
+        try:
+            from jog_prediction.pipeline import warm_up
+
+            seconds = warm_up(parse_task(json.dumps({"id": "warm_up"}), self.config))
+            self.log.info(f"warmed up in {seconds:.2f} s (model, node functions and derivatives of the default "
+                          f"subject)")
+        except Exception as exc:  # a failed warm-up costs the first task time, nothing else
+            self.log.warning(f"warm-up failed ({type(exc).__name__}: {exc}); the first task builds everything")
+
     def _work(self) -> None:
+        if self.config.warm_up:
+            self._warm_up()
         while not self._shutdown.is_set():
             with self._lock:
                 while not self._queue and not self._shutdown.is_set():

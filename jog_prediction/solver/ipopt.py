@@ -99,9 +99,8 @@ class _Instance:
     ng: int
 
 
-def _instance(problem: StrideProblem, budget: float, report, rows: np.ndarray | None = None,
-              shared: dict | None = None) -> _Instance:
-    nlp = StrideNLP(problem, rows=rows, shared=shared)
+def _instance(problem: StrideProblem, budget: float, report, rows: np.ndarray | None = None) -> _Instance:
+    nlp = StrideNLP(problem, rows=rows)
     X, w, f, g = nlp.expressions()
     lbg, ubg = nlp.bounds()
     opts = {f"ipopt.{k}": v for k, v in problem.settings.ipopt}
@@ -176,7 +175,6 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
 
     variants: dict[int, StrideProblem] = {}
     instances: dict[tuple[int, bytes], _Instance] = {}
-    node_functions: dict = {}  # built once, used by every stage's NLP
 
     def instance_for(st) -> _Instance:
         """The solver for a stage: its time grid, and only the rows it bounds."""
@@ -186,7 +184,7 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
         rows = StrideNLP.bounded_rows(variants[n], st.constraints, st.torque_limit_scale)
         key = (n, rows.tobytes())
         if key not in instances:
-            instances[key] = _instance(variants[n], budget, report, rows, node_functions)
+            instances[key] = _instance(variants[n], budget, report, rows)
         return instances[key]
 
     if not problem.settings.stages:

@@ -18,7 +18,9 @@ of node terms handled like the constraints. (w1, w2) are the NLP parameters, so 
 """
 from __future__ import annotations
 
+import threading
 import weakref
+from collections import OrderedDict
 
 import casadi as ca
 import numpy as np
@@ -140,6 +142,30 @@ class _NodeFunctions:
             self.hess_sp_node = hess.sparsity()
 
 
+# The derivative functions of the last few group functions. They depend on the group's function alone, not on
+# its time grid: the stages of a solve share them, and so do later solves of a problem whose node functions
+# came from the same model (formulation/stride.py keeps those), e.g. every task of the node's default subject.
+# Building them took ~0.5 s per group function.
+_BUILT: "OrderedDict[tuple[int, bool], tuple[ca.Function, _NodeFunctions]]" = OrderedDict()
+_BUILT_LOCK = threading.Lock()
+_BUILT_KEPT = 4  # two models' dynamic and kinematic groups
+
+
+def _node_functions_of(group, gauss_newton_effort: bool) -> _NodeFunctions:
+    key = (id(group.function), bool(gauss_newton_effort))
+    with _BUILT_LOCK:
+        entry = _BUILT.get(key)
+        if entry is not None and entry[0] is group.function:
+            _BUILT.move_to_end(key)
+            return entry[1]
+    built = _NodeFunctions(group, gauss_newton_effort)
+    with _BUILT_LOCK:
+        _BUILT[key] = (group.function, built)
+        while len(_BUILT) > _BUILT_KEPT:
+            _BUILT.popitem(last=False)
+    return built
+
+
 class _Group:
     """One node group's mapped SX functions and the index maps that place its derivatives in the NLP's.
 
@@ -148,7 +174,7 @@ class _Group:
     """
 
     def __init__(self, group, basis, n: int, row_offset: int, col_offset: int, threads: int,
-                 gauss_newton_effort: bool = False, shared: dict | None = None):
+                 gauss_newton_effort: bool = False):
         self.group = group
         self.N = N = len(group.times)
         self.params = group.params
@@ -169,15 +195,7 @@ class _Group:
 
         self.nw = nw = group.n_lift
         self.col_offset = col_offset
-        # ``shared``: the node functions already built in this solve, by group function (the stages' grids
-        # differ, their node functions do not)
-        key = (id(group.function), gauss_newton_effort)
-        entry = shared.get(key) if shared is not None else None
-        if entry is None or entry[0] is not group.function:
-            entry = (group.function, _NodeFunctions(group, gauss_newton_effort))
-            if shared is not None:
-                shared[key] = entry
-        built = entry[1]
+        built = _node_functions_of(group, gauss_newton_effort)
         self.R = R = built.R
         self.numeric_gauss_newton, self.n_tau, self.jt_flat = built.numeric_gauss_newton, built.n_tau, built.jt_flat
         self.hess_dense, self.hess_flat = built.hess_dense, built.hess_flat
@@ -234,8 +252,7 @@ class StrideNLP:
     travels.
     """
 
-    def __init__(self, problem: StrideProblem, threads: int = 2, rows: np.ndarray | None = None,
-                 shared: dict | None = None):
+    def __init__(self, problem: StrideProblem, threads: int = 2, rows: np.ndarray | None = None):
         selected = rows
         self.problem = problem
         n = problem.basis.n_ctrl
@@ -246,7 +263,7 @@ class StrideNLP:
         col = self.n_ctrl_vars
         for grp in problem.groups:
             gr = _Group(grp, problem.basis, n, offset, col, threads,
-                        gauss_newton_effort=problem.settings.effort_hessian == "gauss_newton", shared=shared)
+                        gauss_newton_effort=problem.settings.effort_hessian == "gauss_newton")
             self.groups.append(gr)
             offset += gr.R * gr.N
             col += gr.N * gr.nw
