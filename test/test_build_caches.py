@@ -1,0 +1,65 @@
+"""What a problem build keeps in-process for the next one (parsed config files, the node functions of a model,
+their derivatives) is reused only while its inputs are the same: an edited file, another model or other
+settings get their own."""
+from __future__ import annotations
+
+import dataclasses
+import gc
+
+import yaml
+
+from jog_prediction.formulation.settings import FormulationSettings
+from jog_prediction.formulation.stride import build_stride_problem, plan_reference
+from jog_prediction.gait.feet import FootLayout
+from jog_prediction.gait.plan import make_gait_plan
+from jog_prediction.model import Loads, build_human_model
+from jog_prediction.reference import load_reference_stride
+from jog_prediction.resources import read_parsed
+from jog_prediction.solver import nlp as nlp_module
+from jog_prediction.solver.nlp import StrideNLP
+
+
+def test_a_parsed_file_is_a_fresh_copy_each_time_and_an_edit_is_read(tmp_path):
+    path = tmp_path / "table.yaml"
+    path.write_text("a: {b: 1}\n")
+    first = read_parsed(path, yaml.safe_load, "yaml")
+    first["a"]["b"] = 99  # a reader changing its copy
+    assert read_parsed(path, yaml.safe_load, "yaml") == {"a": {"b": 1}}
+    path.write_text("a: {b: 22}\n")  # another size: a new key
+    assert read_parsed(path, yaml.safe_load, "yaml") == {"a": {"b": 22}}
+
+
+def _problem(human, settings):
+    plan = make_gait_plan(foot_layout=FootLayout.from_model(human))
+    ref = load_reference_stride(human)
+    return build_stride_problem(human, plan, plan_reference(ref, plan, settings), ref.tracked, settings)
+
+
+def test_node_functions_are_shared_by_model_and_settings_only():
+    settings = FormulationSettings.load(overrides={"nodes": 4, "control_points": 9, "kinematic_rate_hz": 50.0})
+    human = build_human_model()
+    a = _problem(human, settings)
+    b = _problem(human, dataclasses.replace(settings, nodes=5))  # another grid: the same functions
+    assert a.groups[0].function is b.groups[0].function and a.groups[1].function is b.groups[1].function
+    capped = _problem(human, dataclasses.replace(settings, strength_effort_cap=True))
+    assert capped.groups[0].function is not a.groups[0].function
+    loaded = _problem(build_human_model(loads=Loads(backpack_kg=18.14)), settings)
+    assert loaded.groups[0].function is not a.groups[0].function
+    # the loaded model's dynamics differ: its rows at the same point are not the unloaded ones
+    x = StrideNLP(a).lift(a.x0)
+    assert abs(StrideNLP(loaded).g_value(x)[:6] - StrideNLP(a).g_value(x)[:6]).max() > 1e-3
+    # a model built again is another object: it does not pick up the first one's functions
+    again = _problem(build_human_model(), settings)
+    assert again.groups[0].function is not a.groups[0].function
+
+
+def test_derivatives_are_built_once_per_group_function():
+    settings = FormulationSettings.load(overrides={"nodes": 4, "control_points": 9, "kinematic_rate_hz": 50.0})
+    problem = _problem(build_human_model(), settings)
+    first = StrideNLP(problem)
+    second = StrideNLP(problem)
+    assert all(g1.node_functions is g2.node_functions for g1, g2 in zip(first.groups, second.groups))
+    del first, second
+    gc.collect()
+    # bounded: at most two models' groups are kept
+    assert len(nlp_module._BUILT) <= nlp_module._BUILT_KEPT
