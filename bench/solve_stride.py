@@ -4,7 +4,8 @@
 
 Prints the cost of one evaluation of the derivatives IPOPT calls on each stage's grid, then per run one line
 per stage, the total (the summary's wall time: set-up included) and the audit of the result (the tests'
-physics checks, recomputed with pinocchio), then the median total and the peak resident memory. It reports what
+physics checks, recomputed with pinocchio), then the median total and the peak resident memory. A machine probe
+before and after (a fixed Python loop and matrix product) says how fast the machine was meanwhile. It reports what
 happened, converged or not.
 """
 from __future__ import annotations
@@ -55,6 +56,23 @@ def _evaluations(problem, settings, n: int) -> None:
           f"hess_lag {_ms(lambda: hess_lag(next(points), p, 1.0, lam)):.1f} ms")
 
 
+def _machine_probe() -> str:
+    """A fixed pure-Python loop and a one-thread matrix product: this machine's speed drifts (the same solve
+    took 45 s one hour and 100 s another), so each run says how fast the machine was while it ran."""
+    t = time.perf_counter()
+    total = 0
+    for i in range(3_000_000):
+        total += i
+    loop_s = time.perf_counter() - t
+    a = np.random.default_rng(0).random((400, 400))
+    with single_blas_thread():
+        t = time.perf_counter()
+        for _ in range(50):
+            a @ a
+        mat_s = time.perf_counter() - t
+    return f"machine probe: Python loop {loop_s:.3f} s, 50 products 400x400 on one BLAS thread {mat_s:.3f} s"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--nodes", type=int, default=None, help="time nodes (default: config/solver.yaml)")
@@ -62,6 +80,8 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3, help="solves of the same problem (the median is reported)")
     args = ap.parse_args()
 
+    load_ipopt_plugin()
+    print(_machine_probe())
     task = load_task(str(thesis_task_path()))
     t0 = time.perf_counter()
     human = build_human_model(Subject(task.subject.stature_m, task.subject.mass_kg, task.subject.sex),
@@ -98,6 +118,7 @@ def main() -> None:
         report = audit_motion(sample_motion(problem, sol.x, s, "bench"), periodicity="stride")
         print(f"run {run + 1}: audit {'passed' if report.passed else 'FAILED'} "
               f"({sum(c.passed for c in report.checks)}/{len(report.checks)} checks)")
+    print(_machine_probe())
     print(f"median total over {len(totals)} run(s): {statistics.median(totals):.1f} s "
           f"(min {min(totals):.1f}, max {max(totals):.1f})")
     rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
