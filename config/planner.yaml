@@ -9,9 +9,9 @@
     sample_rate_hz: 200.0    # rate of the published / recorded samples; interfaces.md requires >= 100 Hz
                              # (config/solver.yaml sampling.rate_hz is 200: no resampling at the default)
     max_solve_time_s: 1800.0  # cap on a task's solver.max_time_s (config/solver.yaml ipopt.max_wall_time_s)
-    warm_up: true            # before the first task, build the default subject's model, node functions and their
-                             # derivatives (~2 s at start-up, in the worker), so that the first request waits for
-                             # its solve alone (bench/node_latency.py)
+    warm_up: true            # at start-up, before subscribing, build the default subject's model, node functions
+                             # and their derivatives (~4.5 s), so that a request waits for its solve alone
+                             # (bench/node_latency.py)
     queue_size: 4            # tasks that may wait behind the running one; one more is rejected "queue full"
     default_subject:         # the subject of a task that does not give one (SANTOS, config/model_geometry.yaml)
       stature_m: 1.80        # m; eq. 4.1's normalising height (the thesis does not state SANTOS's stature)

@@ -427,7 +427,8 @@ def test_the_thesis_task_succeeds_through_the_node_into_a_bag(solved, tmp_path):
         g.close()
     bag = g.bag_dir / "node_thesis"
     assert done["bag_path"] == str(bag)
-    assert "warmed up in" in g.log(), g.log()  # the default: the worker prepared the default subject first
+    node_log = Path(g.node_log.name).read_text()  # the default: the node prepared the default subject at start-up
+    assert "warmed up in" in node_log, node_log
     kinds = g.lines.events_of("node_thesis")
     assert kinds[0] == "accepted" and kinds[-1] == "succeeded" and set(kinds[1:-1]) == {"progress"}
     want = {T.ROBOT_DESCRIPTION.name: 1, T.TRAJECTORY.name: 1, T.RESULT.name: 1, T.JOINT_STATES.name: n,

@@ -15,8 +15,9 @@ A thin adapter over :func:`jog_prediction.pipeline.predict`:
 * ``/jog_planner/cancel`` (std_msgs/String: a task id): a queued task is removed and answered ``cancelled``
   at once; for the running task the progress callback returns True, IPOPT stops at its next iteration and
   the node answers ``cancelled``.
-* Before the first task the worker warms up when ``warm_up`` is true (``pipeline.warm_up``: the default
-  subject's model, node functions and derivatives), so that a request waits for its solve, not for set-up.
+* At start-up, before its subscriptions exist, the node warms up when ``warm_up`` is true
+  (``pipeline.warm_up``: the default subject's model, node functions and derivatives), so that a request waits
+  for its solve, not for set-up.
 * On success (:meth:`MotionOutput.deliver`, the one publication path): ``/robot_description`` and
   ``/jog_planner/trajectory`` (transient_local) are published, then the bag ``<bag_dir>/<id>/`` is written
   with :func:`write_motion_bag` when ``record`` is true, then ``/jog_planner/result`` (transient_local), then
@@ -284,6 +285,10 @@ class PlannerNode:
         self.node = Node(node_name, context=context)
         self.log = self.node.get_logger()
         self.config = PlannerConfig.from_parameters(_declare(self.node, load_parameter_defaults(parameter_file)))
+        if self.config.warm_up:
+            # Before the subscriptions exist, not in the worker: CasADi's graph building holds the GIL for
+            # seconds at a time, and a task arriving meanwhile waited that long for its ``accepted``.
+            self._warm_up()
         self._status_pub = self.node.create_publisher(String, T.STATUS.name, qos_profile(T.STATUS))
         self.output = MotionOutput(self.node, self.config)
         self._lock = threading.Lock()
@@ -386,8 +391,6 @@ class PlannerNode:
             self.log.warning(f"warm-up failed ({type(exc).__name__}: {exc}); the first task builds everything")
 
     def _work(self) -> None:
-        if self.config.warm_up:
-            self._warm_up()
         while not self._shutdown.is_set():
             with self._lock:
                 while not self._queue and not self._shutdown.is_set():
