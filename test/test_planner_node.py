@@ -641,7 +641,8 @@ def test_parameters_come_from_planner_yaml_and_are_checked(tmp_path):
     try:
         with open(log_path, "w") as log:
             node = subprocess.Popen([str(BIN / "planner_node"), "--ros-args", "--params-file", str(params),
-                                     "-p", "sample_rate_hz:=100", "-p", f"bag_dir:={tmp_path / 'b'}"], env=env,
+                                     "-p", "sample_rate_hz:=100", "-p", f"bag_dir:={tmp_path / 'b'}",
+                                     "-p", "warm_up:=false"], env=env,
                                     cwd=tmp_path, stdout=log, stderr=subprocess.STDOUT)
             deadline = time.monotonic() + 20
             while "ready:" not in log_path.read_text() and time.monotonic() < deadline and node.poll() is None:
@@ -655,3 +656,7 @@ def test_parameters_come_from_planner_yaml_and_are_checked(tmp_path):
     bad = subprocess.run([str(BIN / "planner_node"), "--ros-args", "-p", "sample_rate_hz:=50"], env=env,
                          cwd=tmp_path, capture_output=True, text=True, timeout=30)
     assert bad.returncode == 2 and "sample_rate_hz must be >= 100" in bad.stderr, (bad.stdout, bad.stderr)
+    assert "warm_up=False" in text and "warmed up" not in text, text
+    bad = subprocess.run([str(BIN / "planner_node"), "--ros-args", "-p", "warm_up:=maybe"], env=env,
+                         cwd=tmp_path, capture_output=True, text=True, timeout=30)
+    assert bad.returncode == 2 and "warm_up must be true or false" in bad.stderr, (bad.stdout, bad.stderr)
