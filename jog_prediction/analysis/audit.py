@@ -30,7 +30,7 @@ import pinocchio as pin
 import yaml
 
 from ..motion import Motion
-from ..resources import config_path
+from ..resources import config_path, read_parsed
 
 ROOT_DOFS = ("GT1", "GT2", "GT3", "GR1", "GR2", "GR3")
 ROOT_BODY_JOINT = "GR3"  # the pelvis hangs from it: its transmitted wrench is the whole body's residual
@@ -119,8 +119,7 @@ class AuditReport:
 
 # ---------------------------------------------------------------------------------------------------------
 def _gravity_mps2() -> float:
-    with open(config_path("model_geometry.yaml")) as fh:
-        cfg = yaml.safe_load(fh)
+    cfg = read_parsed(config_path("model_geometry.yaml"), yaml.safe_load, "yaml")
     g = cfg["reference"]["gravity_mps2"]
     return float(g["value"] if isinstance(g, dict) else g)
 

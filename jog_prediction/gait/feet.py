@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 
 import yaml
 
-from ..resources import config_path
+from ..resources import config_path, read_parsed
 
 if TYPE_CHECKING:  # building the model needs pinocchio; the plan does not
     from ..model.builder import HumanModel
@@ -90,8 +90,7 @@ class FootLayout:
         """The layout the model builder would produce for this stature, from the same configuration."""
         from ..model.anthropometry import segment_table
 
-        with open(config_path("model_geometry.yaml")) as fh:
-            cfg = yaml.safe_load(fh)
+        cfg = read_parsed(config_path("model_geometry.yaml"), yaml.safe_load, "yaml")
 
         def val(*keys: str) -> float:
             node = cfg

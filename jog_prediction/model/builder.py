@@ -31,7 +31,7 @@ import numpy as np
 import pinocchio as pin
 import yaml
 
-from ..resources import config_path
+from ..resources import config_path, read_parsed
 from . import joints as J
 from .anthropometry import SegmentParameters, Sex, segment_table
 
@@ -186,8 +186,7 @@ class HumanModel:
 
 # ---------------------------------------------------------------------------------------------------------
 def _geometry_config() -> dict:
-    with open(config_path("model_geometry.yaml")) as fh:
-        return yaml.safe_load(fh)
+    return read_parsed(config_path("model_geometry.yaml"), yaml.safe_load, "yaml")
 
 
 def _val(cfg: dict, *keys: str) -> float:

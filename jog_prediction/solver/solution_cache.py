@@ -59,8 +59,23 @@ def problem_key(problem: StrideProblem) -> str:
     for arr in (problem.tracking_reference, problem.tracking_times, problem.x0, problem.lbx, problem.ubx):
         h.update(np.ascontiguousarray(arr, dtype=float).tobytes())
     for group in problem.groups:
-        h.update(group.function.serialize().encode())
+        h.update(_function_digest(group.function))
     return h.hexdigest()[:32]
+
+
+# Serialising a node function took ~0.01-0.025 s, twice per group and task (look-up and store) while a request
+# waited; the functions are kept per model (formulation/stride.py), so their digests are kept with them.
+_DIGESTS: dict[int, tuple[object, bytes]] = {}
+
+
+def _function_digest(function) -> bytes:
+    entry = _DIGESTS.get(id(function))
+    if entry is None or entry[0] is not function:
+        if len(_DIGESTS) >= 16:
+            _DIGESTS.clear()
+        entry = (function, hashlib.sha256(function.serialize().encode()).digest())
+        _DIGESTS[id(function)] = entry
+    return entry[1]
 
 
 def structure_key(problem: StrideProblem) -> str:
