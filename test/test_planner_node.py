@@ -48,6 +48,7 @@ from std_msgs.msg import String
 from jog_msgs_py import topics as T
 
 motion = "--motion" in sys.argv
+planner = "--planner" in sys.argv  # a planner node is on the other side: wait until it hears our tasks too
 rclpy.init()
 node = rclpy.create_node("test_client")
 lock = threading.Lock()
@@ -84,9 +85,10 @@ ex = SingleThreadedExecutor()
 ex.add_node(node)
 threading.Thread(target=ex.spin, daemon=True).start()
 
-deadline = time.monotonic() + 20
+deadline = time.monotonic() + 40  # a planner node warms up (~5 s) before it subscribes
 if motion:
-    ready = lambda: node.count_publishers(T.ZMP.name) > 0 and node.count_publishers(T.STATUS.name) > 0
+    ready = lambda: (node.count_publishers(T.ZMP.name) > 0 and node.count_publishers(T.STATUS.name) > 0
+                     and (not planner or task_pub.get_subscription_count() > 0))
 else:
     ready = lambda: (task_pub.get_subscription_count() > 0 and cancel_pub.get_subscription_count() > 0
                      and node.count_publishers(T.STATUS.name) > 0)
@@ -275,12 +277,12 @@ class Graph:
                                      env=self.env, cwd=tmp_path, stdout=self.node_log, stderr=subprocess.STDOUT)
         self.client = None
         try:
-            self.client = subprocess.Popen([sys.executable, "-c", CLIENT, *(["--motion"] if motion else [])],
-                                           env=self.env, cwd=REPO, text=True,
+            self.client = subprocess.Popen([sys.executable, "-c", CLIENT, "--planner",
+                                            *(["--motion"] if motion else [])], env=self.env, cwd=REPO, text=True,
                                            stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                            stderr=subprocess.DEVNULL)
             self.lines = Lines(self.client)
-            ready = self.lines.expect(lambda x: "ready" in x, 30, "discovery")
+            ready = self.lines.expect(lambda x: "ready" in x, 50, "discovery")
             assert ready["ready"], f"client did not discover the node; node log:\n{self.log()}"
         except BaseException:
             self.close()
