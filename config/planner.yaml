@@ -10,7 +10,7 @@
                              # (config/solver.yaml sampling.rate_hz is 200: no resampling at the default)
     max_solve_time_s: 1800.0  # cap on a task's solver.max_time_s (config/solver.yaml ipopt.max_wall_time_s)
     warm_up: true            # at start-up, before subscribing, build the default subject's model, node functions
-                             # and their derivatives (~4.5 s), so that a request waits for its solve alone
+                             # and their derivatives (~1 s), so that a request waits for its solve alone
                              # (bench/node_latency.py)
     queue_size: 4            # tasks that may wait behind the running one; one more is rejected "queue full"
     default_subject:         # the subject of a task that does not give one (SANTOS, config/model_geometry.yaml)

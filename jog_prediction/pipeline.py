@@ -18,14 +18,14 @@ from jog_msgs_py.task import JogTask
 
 from .analysis.audit import AuditReport, audit_motion
 from .formulation.settings import FormulationSettings
-from .formulation.stride import StrideProblem, build_stride_problem, plan_reference, with_nodes
+from .formulation.stride import StrideProblem, build_stride_problem, plan_reference
 from .gait.feet import FootLayout
 from .gait.plan import GaitPlan, make_gait_plan
 from .model.builder import HumanModel, Loads, Subject, build_human_model
 from .motion import Motion, SolveSummary
 from .reference import load_reference_stride
 from .solver.ipopt import ProgressFn, load_ipopt_plugin, sample_motion, solve_stride
-from .solver.nlp import StrideNLP
+from .solver.nlp import prepare_derivatives
 from .solver.solution_cache import SolutionCache
 
 SUPPORTED = {"formulation": ("stride",), "path": ("straight", "cw", "ccw")}
@@ -75,14 +75,13 @@ def _problem_for(task: JogTask) -> tuple[HumanModel, GaitPlan, StrideProblem]:
 
 def warm_up(task: JogTask) -> float:
     """Prepare, without solving, what a solve of ``task`` and of tasks with its subject and loads first builds:
-    IPOPT's plugin, the model, the node functions and their derivatives on every stage's grid. Returns the
-    seconds it took. The node calls it at start-up, so that its first request pays for the solve alone."""
+    IPOPT's plugin, the model, the node functions and their derivatives (the same for every stage's grid).
+    Returns the seconds it took. The node calls it at start-up, so that its first request pays for the solve
+    alone."""
     started = time.perf_counter()
     load_ipopt_plugin()
     _, _, problem = _problem_for(task)
-    for st in problem.settings.stages:
-        n = int(st.nodes or problem.settings.nodes)
-        StrideNLP(problem if n == problem.settings.nodes else with_nodes(problem, n))
+    prepare_derivatives(problem)
     return time.perf_counter() - started
 
 

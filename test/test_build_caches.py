@@ -62,4 +62,4 @@ def test_derivatives_are_built_once_per_group_function():
     del first, second
     gc.collect()
     # bounded: at most two models' groups are kept
-    assert len(nlp_module._BUILT) <= nlp_module._BUILT_KEPT
+    assert len(nlp_module._BUILT) <= nlp_module._BUILT.kept

@@ -85,7 +85,7 @@ ex = SingleThreadedExecutor()
 ex.add_node(node)
 threading.Thread(target=ex.spin, daemon=True).start()
 
-deadline = time.monotonic() + 40  # a planner node warms up (~5 s) before it subscribes
+deadline = time.monotonic() + 40  # a planner node warms up (1-5 s) before it subscribes
 if motion:
     ready = lambda: (node.count_publishers(T.ZMP.name) > 0 and node.count_publishers(T.STATUS.name) > 0
                      and (not planner or task_pub.get_subscription_count() > 0))

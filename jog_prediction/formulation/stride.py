@@ -28,9 +28,6 @@ pressure at the ZMP, between the feet.)
 from __future__ import annotations
 
 import dataclasses
-import threading
-import weakref
-from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Callable, Sequence
 
@@ -42,6 +39,7 @@ from ..gait.plan import GaitPlan
 from ..model.builder import HumanModel
 from ..model.joints import DOF_INDEX, NDOF
 from ..motion import StrideTurn
+from ..object_cache import ObjectCache
 from ..reference.alignment import ContactTiming, EventAlignment
 from ..model.limits import StrengthModel, TorqueLimits, load_strength_model, load_torque_limits
 from .bspline import BSplineBasis
@@ -319,26 +317,15 @@ def node_parameters(plan: GaitPlan, t: float, settings: FormulationSettings) -> 
 # building them (symbolic inverse dynamics) was ~0.2 s of every problem build. The same function objects also let
 # the solver reuse their derivatives across solves (solver/nlp.py). Keyed by the model object: a HumanModel is
 # not changed after build_human_model returns it.
-_NODE_FUNCTIONS: "OrderedDict[tuple, tuple[weakref.ref, tuple]]" = OrderedDict()
-_NODE_FUNCTIONS_LOCK = threading.Lock()
-_NODE_FUNCTIONS_KEPT = 4
+_NODE_FUNCTIONS: ObjectCache[tuple] = ObjectCache(kept=4)
 
 
 def _cached_node_functions(human: HumanModel, settings: FormulationSettings):
-    key = (id(human), bool(settings.strength_effort_cap), float(settings.double_support_fz_regularisation_bw),
-           float(settings.friction_pyramid_mu))
-    with _NODE_FUNCTIONS_LOCK:
-        entry = _NODE_FUNCTIONS.get(key)
-        if entry is not None and entry[0]() is human:
-            _NODE_FUNCTIONS.move_to_end(key)
-            return entry[1]
-    built = _node_functions(human, SymbolicModel(human.model), load_torque_limits(human.subject.mass_kg),
-                            load_strength_model(human.subject.mass_kg), settings)
-    with _NODE_FUNCTIONS_LOCK:
-        _NODE_FUNCTIONS[key] = (weakref.ref(human), built)
-        while len(_NODE_FUNCTIONS) > _NODE_FUNCTIONS_KEPT:
-            _NODE_FUNCTIONS.popitem(last=False)
-    return built
+    depends_on = (bool(settings.strength_effort_cap), float(settings.double_support_fz_regularisation_bw),
+                  float(settings.friction_pyramid_mu))
+    return _NODE_FUNCTIONS.get(human, lambda: _node_functions(
+        human, SymbolicModel(human.model), load_torque_limits(human.subject.mass_kg),
+        load_strength_model(human.subject.mass_kg), settings), depends_on)
 
 
 def _node_functions(human: HumanModel, sym: SymbolicModel, torque: TorqueLimits, strength: StrengthModel,

@@ -18,15 +18,14 @@ of node terms handled like the constraints. (w1, w2) are the NLP parameters, so 
 """
 from __future__ import annotations
 
-import threading
 import weakref
-from collections import OrderedDict
 
 import casadi as ca
 import numpy as np
 
 from ..formulation.stride import StrideProblem, linear_rows
 from ..model.joints import NDOF
+from ..object_cache import ObjectCache
 
 NZ = 3 * NDOF
 
@@ -146,24 +145,17 @@ class _NodeFunctions:
 # its time grid: the stages of a solve share them, and so do later solves of a problem whose node functions
 # came from the same model (formulation/stride.py keeps those), e.g. every task of the node's default subject.
 # Building them took ~0.5 s per group function.
-_BUILT: "OrderedDict[tuple[int, bool], tuple[ca.Function, _NodeFunctions]]" = OrderedDict()
-_BUILT_LOCK = threading.Lock()
-_BUILT_KEPT = 4  # two models' dynamic and kinematic groups
+_BUILT: ObjectCache[_NodeFunctions] = ObjectCache(kept=4)  # two models' dynamic and kinematic groups
 
 
 def _node_functions_of(group, gauss_newton_effort: bool) -> _NodeFunctions:
-    key = (id(group.function), bool(gauss_newton_effort))
-    with _BUILT_LOCK:
-        entry = _BUILT.get(key)
-        if entry is not None and entry[0] is group.function:
-            _BUILT.move_to_end(key)
-            return entry[1]
-    built = _NodeFunctions(group, gauss_newton_effort)
-    with _BUILT_LOCK:
-        _BUILT[key] = (group.function, built)
-        while len(_BUILT) > _BUILT_KEPT:
-            _BUILT.popitem(last=False)
-    return built
+    return _BUILT.get(group.function, lambda: _NodeFunctions(group, gauss_newton_effort), bool(gauss_newton_effort))
+
+
+def prepare_derivatives(problem: StrideProblem) -> None:
+    """Build (and keep) the derivative functions of ``problem``'s node functions, for every time grid."""
+    for grp in problem.groups:
+        _node_functions_of(grp, problem.settings.effort_hessian == "gauss_newton")
 
 
 class _Group:

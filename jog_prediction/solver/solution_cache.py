@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from ..formulation.stride import StrideProblem
+from ..object_cache import ObjectCache
 
 FORMAT = 2  # bump when the stored arrays change meaning
 
@@ -65,17 +66,11 @@ def problem_key(problem: StrideProblem) -> str:
 
 # Serialising a node function took ~0.01-0.025 s, twice per group and task (look-up and store) while a request
 # waited; the functions are kept per model (formulation/stride.py), so their digests are kept with them.
-_DIGESTS: dict[int, tuple[object, bytes]] = {}
+_DIGESTS: ObjectCache[bytes] = ObjectCache(kept=16)
 
 
 def _function_digest(function) -> bytes:
-    entry = _DIGESTS.get(id(function))
-    if entry is None or entry[0] is not function:
-        if len(_DIGESTS) >= 16:
-            _DIGESTS.clear()
-        entry = (function, hashlib.sha256(function.serialize().encode()).digest())
-        _DIGESTS[id(function)] = entry
-    return entry[1]
+    return _DIGESTS.get(function, lambda: hashlib.sha256(function.serialize().encode()).digest())
 
 
 def structure_key(problem: StrideProblem) -> str:
