@@ -152,18 +152,23 @@ def _contacts_at(pattern: ContactPattern, stride_fraction: float) -> tuple[FootC
     return tuple(out)
 
 
-def contact_schedule(pattern: ContactPattern, stride_time_s: float, duration_s: float) -> tuple[Phase, ...]:
-    """The phases covering [0, duration_s] without gaps or overlaps (duration_s = the stride or one step)."""
+def contact_schedule(pattern: ContactPattern, stride_time_s: float, duration_s: float,
+                     start_s: float = 0.0) -> tuple[Phase, ...]:
+    """The phases covering [0, duration_s] without gaps or overlaps (duration_s = the stride or one step).
+
+    ``start_s``: where the plan's t = 0 lies on the stride clock (0: the left strike; T/2: the right strike, the
+    right step of the one-step formulation). Phase times are on the plan's clock."""
     if not stride_time_s > 0.0:
         raise ValueError(f"stride_time_s must be > 0, got {stride_time_s!r}")
     if not 0.0 < duration_s <= stride_time_s + 1e-12:
         raise ValueError(f"duration_s must be in (0, stride_time_s], got {duration_s!r}")
     window = duration_s / stride_time_s
+    offset = start_s / stride_time_s
     beta = pattern.duty_factor
     events = {0.0, window}
     for side in SIDES:
         for n in range(-2, 3):
-            strike = STRIKE_OFFSET_FRACTION[side] + n
+            strike = STRIKE_OFFSET_FRACTION[side] + n - offset
             for f in (0.0, *pattern.stance_boundaries(), 1.0):
                 e = strike + beta * f
                 if _EPS < e < window - _EPS:
@@ -172,7 +177,7 @@ def contact_schedule(pattern: ContactPattern, stride_time_s: float, duration_s: 
     cuts = [ordered[0]] + [e for a, e in zip(ordered, ordered[1:]) if e - a > _EPS]
     phases: list[Phase] = []
     for a, b in zip(cuts, cuts[1:]):
-        contacts = _contacts_at(pattern, 0.5 * (a + b))
+        contacts = _contacts_at(pattern, 0.5 * (a + b) + offset)
         if phases and phases[-1].contacts == contacts:
             phases[-1] = Phase(phases[-1].start_s, b * stride_time_s, contacts)
         else:

@@ -242,6 +242,10 @@ class GaitPlan:
     sources: tuple[tuple[str, str], ...]
     radius_m: float | None = None  # of the cw / ccw circle; None on the straight path
     foot_point: str | None = None  # the foot point on the curve (heel, midfoot, toe); None on the straight path
+    # Where the plan's t = 0 lies on the stride clock (which starts at a left strike): 0, or T/2 for the right
+    # step of the one-step formulation (thesis sec. 3.1.6), which starts at the right strike. Every time of the
+    # plan (phases, strike and lift-off times, queries) is on the plan's own clock.
+    start_s: float = 0.0
 
     # ---- derived facts --------------------------------------------------------------------------------
     @property
@@ -322,7 +326,7 @@ class GaitPlan:
     def _foot_contacts(self, t: float) -> tuple[FootContact, ...]:
         # Closed intervals: a foot or point touching down or lifting off at t is on the ground at t, so the
         # ground constraints (height and velocity zero) also hold at the event times.
-        u = self._check_time(t) / self.stride_time_s
+        u = (self._check_time(t) + self.start_s) / self.stride_time_s
         out = []
         for side in SIDES:
             st = foot_stance(self.contact_pattern, side, u, closed=True)
@@ -354,13 +358,13 @@ class GaitPlan:
     def heading_at(self, t: float) -> float:
         """Heading (rad, about +z) of the path's centreline at t: heading_rad + yaw_rate_rad_s * t. At foothold
         k's strike (t = k T / 2) it is that foot's yaw. For the pelvis's yaw reference on a curve."""
-        return self.heading_rad + self.yaw_rate_rad_s * self._check_time(t)
+        return self.heading_rad + self.yaw_rate_rad_s * (self._check_time(t) + self.start_s)
 
     def path_xy_at(self, t: float) -> tuple[float, float]:
         """World (x, y) of the path's centreline at t, travelled at speed_mps from the origin at t = 0: the
         point at arc length s = v t. At foothold k's strike it is step k's path point (the foot's path point
         less its lateral offset). For the pelvis's horizontal reference on a curve."""
-        s = self.speed_mps * self._check_time(t)
+        s = self.speed_mps * (self._check_time(t) + self.start_s)
         if self.radius_m is None:
             return (s * math.cos(self.heading_rad), s * math.sin(self.heading_rad))
         return curve_point_xy(self.radius_m, s / self.radius_m, self.heading_rad, self.turn)
@@ -421,8 +425,11 @@ def make_gait_plan(
     config: GaitConfig | None = None,
     radius_m: float | None = None,
     foot_point: str | None = None,
+    step: str = "left",
 ) -> GaitPlan:
-    """Plan one stride (formulation "stride", T = 2 L / v) or one left step ("step", T = L / v).
+    """Plan one stride (formulation "stride", T = 2 L / v) or one step ("step", T = L / v): the left step (from
+    the left strike) or, with ``step="right"``, the right step that follows it (from the right strike, half a
+    stride later: thesis sec. 3.1.6). Both steps' footholds are those of the stride.
 
     On a curved path ("cw", "ccw": thesis ch. 5) the stride time is the centreline's arc over the speed,
     T = 2 R theta / v (``stride_distance_m``), the step half of it. radius_m (default config curve.radius_m,
@@ -497,15 +504,21 @@ def make_gait_plan(
     else:
         T = stride_time_s(L, v)
         duration = T if formulation == "stride" else step_time_s(L, v)
+    if step not in ("left", "right"):
+        raise ValueError(f"step must be 'left' or 'right', got {step!r}")
+    if step == "right" and formulation != "step":
+        raise ValueError("step='right' is a step of the one-step formulation (formulation 'step')")
+    start = 0.5 * T if step == "right" else 0.0
     pattern = c.pattern(gait)
-    phases = contact_schedule(pattern, T, duration)
+    phases = contact_schedule(pattern, T, duration, start)
 
-    # every foothold whose ground contact [k T/2, k T/2 + duty T] touches the plan's window [0, duration]
+    # every foothold whose ground contact [k T/2, k T/2 + duty T] touches the plan's window [start, start + duration]
     beta = pattern.duty_factor
-    indices = [k for k in range(-4, 6) if k * T / 2 <= duration + _TIME_TOL_S and k * T / 2 + beta * T >= -_TIME_TOL_S]
+    indices = [k for k in range(-4, 6) if k * T / 2 <= start + duration + _TIME_TOL_S
+               and k * T / 2 + beta * T >= start - _TIME_TOL_S]
     poses = foot_poses(path, L, heading, half_width, indices, radius_m=R if curved else None,
                        path_point_x_m=layout.point_x_m(point) if curved else 0.0)
-    footholds = tuple(_foothold(pose, layout, T, beta) for pose in poses)
+    footholds = tuple(_foothold(pose, layout, T, beta, start) for pose in poses)
 
     sources = (("step_length_m", step_source),
                ("double_support_fraction", c.source(f"{gait}_double_support")),
@@ -521,12 +534,13 @@ def make_gait_plan(
                     ("stride_time_s", "thesis sec. 5.1.1.2: T = stride distance / v, the distance the arc "
                                       "2 R theta of eq. 5.1-5.2 (docs/gait.md, Curved paths)"))
     return GaitPlan(gait, formulation, path, v, H, level, L, T, duration, pattern, phases, footholds, heading,
-                    marker_xy, layout, sources, R if curved else None, point if curved else None)
+                    marker_xy, layout, sources, R if curved else None, point if curved else None, start)
 
 
-def _foothold(pose: FootPose, layout: FootLayout, stride_time: float, duty_factor: float) -> Foothold:
+def _foothold(pose: FootPose, layout: FootLayout, stride_time: float, duty_factor: float,
+              start_s: float = 0.0) -> Foothold:
     assert pose.side == side_of_step(pose.step_index)
-    strike = pose.step_index * stride_time / 2.0
+    strike = pose.step_index * stride_time / 2.0 - start_s
     pts = tuple(ContactPoint(point_frame(pose.side, p), *contact_point_xy(pose, layout.point_x_m(p)))
                 for p in POINTS)
     return Foothold(pose.side, pose.step_index, sole_frame(pose.side), pose.x_m, pose.y_m, pose.yaw_rad,
