@@ -45,7 +45,7 @@ def _evaluations(problem, settings, n: int) -> None:
     gradient and the constraint Jacobian share one node-Jacobian call per point)."""
     prob_n = problem if n == settings.nodes else with_nodes(problem, n)
     nlp = StrideNLP(prob_n)
-    x0, p = nlp.lift(problem.x0), np.array([0.5, 0.5])
+    x0, p = nlp.lift(problem.x0), np.array([0.5, 0.5, 0.0])
     lam = np.random.default_rng(0).normal(size=nlp.ng)
     grad_f, jac_g, hess_lag = nlp.casadi_functions()
     points = iter([x0 * (1.0 + 1e-9 * i) for i in range(100)])

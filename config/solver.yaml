@@ -119,6 +119,41 @@ stages:
      constraints: "contact_height,contact_velocity,contact_position,contact_roll,unilateral,friction,zmp,flight_wrench"}
   - {name: tracking+effort, tracking: 0.5, effort: 0.5, constraints: all, nodes: 51}
 
+# The one-step formulation (thesis ch. 3; formulation/step.py, docs/formulation.md "The one-step formulation"):
+# the left step is solved first, then the right step joined to it. The control points and nodes of a step
+# follow from the task's (counted per stride): the same knot spacing, (n + 3) / 2 control points (the thesis's
+# 9 per stride are its 6 per step) and half the nodes; a stage's `nodes` here is per stride as well.
+step:
+  left_stages:
+    # sec. 3.1.4: tracking alone (w1 = 1, w2 = w3 = 0) for the kinematic solution, then w1 = w2 = 0.4 and
+    # w3 = 0.2 (position symmetry, eq. 3.5); the ground stage in between as in the stride's stages above
+    - {name: kinematic, tracking: 1.0, effort: 0.0, constraints: kinematic}
+    - {name: ground, tracking: 0.4, effort: 0.4, symmetry: 0.2,
+       constraints: "contact_height,contact_velocity,contact_position,contact_roll,unilateral,friction,zmp,flight_wrench"}
+    - {name: tracking+effort+symmetry, tracking: 0.4, effort: 0.4, symmetry: 0.2, constraints: all, nodes: 51}
+  right_stages:
+    # sec. 3.1.6: tracking alone, then w1 = w2 = 0.5
+    - {name: kinematic, tracking: 1.0, effort: 0.0, constraints: kinematic}
+    - {name: ground, tracking: 0.5, effort: 0.5,
+       constraints: "contact_height,contact_velocity,contact_position,contact_roll,unilateral,friction,zmp,flight_wrench"}
+    - {name: tracking+effort, tracking: 0.5, effort: 0.5, constraints: all, nodes: 51}
+  # eq. 3.9 writes the left step's acceleration symmetry as an equality: 0. (The right step's accelerations at
+  # the junctions are free, as in eq. 3.16: formulation/step.py says why.)
+  acceleration_epsilon: 0.0
+  # The contact position band at a step's ends (t = 0 with its double support, and t = T), instead of
+  # contact_position_band_m. The left step puts the trailing foot (at 0) and the leading foot (at T) within the
+  # band each; the right step then plants that foot from the one place to the other (eq. 3.16 pins its ends),
+  # and with 5 mm each way a solve needed the foot to slide 1 cm sideways in one stance, against the 2.5 cm/s
+  # contact speed band: the right step's kinematic stage was infeasible. 1 mm leaves 2 mm, 6 mm/s over a stance
+  # (assumption, with margin).
+  junction_position_band_m: 0.001
+  # Eq. 3.16's q_right(T) = q_left(0), within this (rad or m): the joined stride's periodicity, which the audit
+  # checks to 1e-3. Exact, the right step's kinematic stage ended 4 % over the contact speed band mid-stance.
+  end_tolerance: 0.0009
+  # formulation.strength_effort_cap in both steps: without it the straight step's upper spine rotation reached
+  # 51.4 N*m against its 45 N*m URDF effort (1.14x, the audit's effort_limits), as the ccw stride's did.
+  strength_effort_cap: true
+
 ipopt:
   tol: 1.0e-4                  # thesis used 1e-3 optimality and feasibility tolerances (SNOPT); tighter here
   constr_viol_tol: 1.0e-4

@@ -14,21 +14,27 @@ import functools
 import time
 from dataclasses import dataclass
 
+import numpy as np
+
 from jog_msgs_py.task import JogTask
 
 from .analysis.audit import AuditReport, audit_motion
 from .formulation.settings import FormulationSettings
+from .formulation.step import StepBoundary, end_states, step_settings, symmetry_dofs
 from .formulation.stride import StrideProblem, build_stride_problem, plan_reference
 from .gait.feet import FootLayout
 from .gait.plan import GaitPlan, make_gait_plan
 from .model.builder import HumanModel, Loads, Subject, build_human_model
+from .model.joints import DOF_NAMES
 from .motion import Motion, SolveSummary
 from .reference import load_reference_stride
-from .solver.ipopt import ProgressFn, load_ipopt_plugin, sample_motion, solve_stride
+from .solver.ipopt import ProgressFn, StrideSolution, join_steps, load_ipopt_plugin, sample_motion, solve_stride
 from .solver.nlp import prepare_derivatives
 from .solver.solution_cache import SolutionCache
 
-SUPPORTED = {"formulation": ("stride",), "path": ("straight", "cw", "ccw")}
+SUPPORTED = {"formulation": ("stride", "step"), "path": ("straight", "cw", "ccw")}
+# the one-step formulation is the thesis's straight jog (ch. 3); its curved paths are strides (ch. 5)
+STEP_PATHS = ("straight",)
 
 
 @dataclass(frozen=True)
@@ -58,10 +64,14 @@ def _human_model(subject: Subject, loads: Loads) -> HumanModel:
     return build_human_model(subject, loads)
 
 
-def _problem_for(task: JogTask) -> tuple[HumanModel, GaitPlan, StrideProblem]:
+def _problem_for(task: JogTask, boundary: StepBoundary | None = None) -> tuple[HumanModel, GaitPlan, StrideProblem]:
+    """The task's stride problem, or (formulation "step") the problem of the step ``boundary`` names."""
     human = _human_model(Subject(task.subject.stature_m, task.subject.mass_kg, task.subject.sex),
                          Loads(backpack_kg=task.loads.backpack_kg, left_hand_kg=task.loads.left_hand_kg))
-    plan = make_gait_plan(**task.gait_plan_kwargs(), foot_layout=FootLayout.from_model(human))
+    if (task.formulation == "step") != (boundary is not None):
+        raise ValueError("a step task's problems are built per step (StepBoundary), a stride's without one")
+    step = {} if boundary is None else {"step": boundary.step}
+    plan = make_gait_plan(**task.gait_plan_kwargs(), foot_layout=FootLayout.from_model(human), **step)
     reference = load_reference_stride(human)
     settings = FormulationSettings.load(overrides={"control_points": task.solver.control_points,
                                                    "nodes": task.solver.nodes})
@@ -69,7 +79,10 @@ def _problem_for(task: JogTask) -> tuple[HumanModel, GaitPlan, StrideProblem]:
     ipopt["tol"] = task.solver.tolerance
     ipopt["constr_viol_tol"] = min(float(ipopt.get("constr_viol_tol", task.solver.tolerance)), task.solver.tolerance)
     settings = dataclasses.replace(settings, ipopt=tuple(sorted(ipopt.items())), max_wall_time_s=task.solver.max_time_s)
-    problem = build_stride_problem(human, plan, plan_reference(reference, plan, settings), reference.tracked, settings)
+    if boundary is not None:
+        settings = step_settings(settings, boundary.step)
+    problem = build_stride_problem(human, plan, plan_reference(reference, plan, settings), reference.tracked, settings,
+                                   boundary)
     return human, plan, problem
 
 
@@ -80,7 +93,7 @@ def warm_up(task: JogTask) -> float:
     alone."""
     started = time.perf_counter()
     load_ipopt_plugin()
-    _, _, problem = _problem_for(task)
+    _, _, problem = _problem_for(task, StepBoundary("left") if task.formulation == "step" else None)
     prepare_derivatives(problem)
     return time.perf_counter() - started
 
@@ -102,11 +115,14 @@ def predict(task: JogTask, progress: ProgressFn | None = None, sample_rate_hz: f
         if value not in allowed:
             return _failure(task, f"{field_name} {value!r} is not implemented yet (supported: {', '.join(allowed)})",
                             started)
+    if task.formulation == "step":
+        if task.path not in STEP_PATHS:
+            return _failure(task, f"path {task.path!r} is not implemented for the one-step formulation (supported: "
+                                  f"{', '.join(STEP_PATHS)}; the thesis's curved paths use formulation 'stride')",
+                            started)
+        return _predict_steps(task, progress, sample_rate_hz, cache, started)
     human, plan, problem = _problem_for(task)
-    warm = None
-    if cache is not None:
-        warm = cache.load(problem) or cache.load_nearest(problem)
-    solution = solve_stride(problem, progress, max_wall_time_s=task.solver.max_time_s, warm=warm)
+    solution = _solve(problem, progress, task.solver.max_time_s, cache)
     summary = dataclasses.replace(solution.summary, task_id=task.id,
                                   extra={**solution.summary.extra, "step_length_m": plan.step_length_m,
                                          "stride_time_s": plan.stride_time_s, "speed_mps": plan.speed_mps})
@@ -118,9 +134,80 @@ def predict(task: JogTask, progress: ProgressFn | None = None, sample_rate_hz: f
         summary = dataclasses.replace(summary, success=False, message="IPOPT converged but the physics audit fails: " + report.failure_reason())
         return Prediction(task=task, summary=summary, plan=plan, audit=report)
     motion = dataclasses.replace(motion, summary=summary)
+    _store(cache, problem, solution)
+    return Prediction(task=task, summary=summary, motion=motion, plan=plan, audit=report)
+
+
+def _solve(problem: StrideProblem, progress: ProgressFn | None, max_time_s: float,
+           cache: SolutionCache | None) -> StrideSolution:
+    warm = None
+    if cache is not None:
+        warm = cache.load(problem) or cache.load_nearest(problem)
+    return solve_stride(problem, progress, max_wall_time_s=max_time_s, warm=warm)
+
+
+def _store(cache: SolutionCache | None, problem: StrideProblem, solution: StrideSolution) -> None:
     if cache is not None and solution.final is not None:
         try:
             cache.store(problem, solution.final)
         except OSError:
             pass  # a read-only or full disk costs the next solve its head start, not this result
+
+
+def _predict_steps(task: JogTask, progress: ProgressFn | None, sample_rate_hz: float | None,
+                   cache: SolutionCache | None, started: float) -> Prediction:
+    """The one-step formulation (thesis ch. 3): the left step, then the right step joined to its ends
+    (formulation/step.py), published as one stride. The task's time limit covers both."""
+    _, plan, left = _problem_for(task, StepBoundary("left"))
+    left_solution = _solve(left, progress, task.solver.max_time_s, cache)
+    if not left_solution.summary.success:
+        summary = dataclasses.replace(left_solution.summary, task_id=task.id,
+                                      message="left step: " + left_solution.summary.message)
+        return Prediction(task=task, summary=summary, plan=plan)
+    start, end = end_states(left.basis, left.control_points(left_solution.x))
+    _, right_plan, right = _problem_for(task, StepBoundary("right", start, end))
+    remaining = max(task.solver.max_time_s - (time.perf_counter() - started), 1e-3)
+    right_solution = _solve(right, progress, remaining, cache)
+    ls, rs = left_solution.summary, right_solution.summary
+    summary = SolveSummary(
+        task_id=task.id, success=rs.success,
+        message="" if rs.success else "right step: " + rs.message,
+        # f1 and f2 are integrals over time: the two steps' sum is the stride's; f3 is the left step's alone
+        objective_terms={k: ls.objective_terms.get(k, 0.0) + rs.objective_terms.get(k, 0.0)
+                         for k in ("tracking", "effort")} | {"symmetry": ls.objective_terms.get("symmetry", 0.0)},
+        constraint_violation=max(ls.constraint_violation, rs.constraint_violation),
+        iterations=ls.iterations + rs.iterations, wall_time_s=ls.wall_time_s + rs.wall_time_s,
+        stages=ls.stages + rs.stages, n_variables=ls.n_variables + rs.n_variables,
+        n_constraints=ls.n_constraints + rs.n_constraints,
+        extra={"setup_s": ls.extra.get("setup_s", 0.0) + rs.extra.get("setup_s", 0.0),
+               "nodes": ls.extra.get("nodes"), "nlp_variables": ls.extra.get("nlp_variables"),
+               "cached_start": f"left {ls.extra.get('cached_start')}, right {rs.extra.get('cached_start')}",
+               "formulation": "step", "control_points_per_step": int(left.basis.n_ctrl),
+               "left_step": {"objective_terms": ls.objective_terms, "iterations": ls.iterations,
+                             "wall_time_s": ls.wall_time_s, "n_constraints": ls.n_constraints},
+               "right_step": {"objective_terms": rs.objective_terms, "iterations": rs.iterations,
+                              "wall_time_s": rs.wall_time_s, "n_constraints": rs.n_constraints},
+               "step_length_m": plan.step_length_m, "step_time_s": plan.duration_s,
+               "stride_time_s": plan.stride_time_s, "speed_mps": plan.speed_mps,
+               # thesis sec. 3.1.1: the step formulation reaches a marker in an odd number of steps
+               "steps_to_marker": plan.n_steps_to_marker})
+    if not rs.success:
+        return Prediction(task=task, summary=summary, plan=plan)
+    # eq. 3.16 joins positions only: how much the velocities change where the steps meet
+    r_start, r_end = end_states(right.basis, right.control_points(right_solution.x))
+    jumps = np.abs(np.stack([r_start[1] - end[1], start[1] - r_end[1]])).max(axis=0)
+    body = np.array(symmetry_dofs())
+    summary.extra["junction_velocity_jump"] = {
+        "largest_rad_s": float(jumps.max()), "dof": DOF_NAMES[int(jumps.argmax())],
+        "largest_without_arms_rad_s": float(jumps[body].max()), "dof_without_arms": DOF_NAMES[int(body[jumps[body].argmax()])]}
+    rate = sample_rate_hz
+    motion = join_steps(sample_motion(left, left_solution.x, summary, task.id, rate_hz=rate),
+                        sample_motion(right, right_solution.x, summary, task.id, rate_hz=rate), summary, task.id)
+    report = audit_motion(motion, periodicity="stride")
+    if not report.passed:
+        summary = dataclasses.replace(summary, success=False,
+                                      message="IPOPT converged but the physics audit fails: " + report.failure_reason())
+        return Prediction(task=task, summary=summary, plan=plan, audit=report)
+    _store(cache, left, left_solution)
+    _store(cache, right, right_solution)
     return Prediction(task=task, summary=summary, motion=motion, plan=plan, audit=report)

@@ -33,7 +33,7 @@ def test_invalid_task_names_the_field_and_exits_2(tmp_path):
 
 
 def test_unimplemented_formulation_fails_with_a_reason(tmp_path):
-    r = _run("jog-predict", "solve", '{"id": "step1", "formulation": "step"}', "--out", tmp_path / "bags",
+    r = _run("jog-predict", "solve", '{"id": "step1", "formulation": "step", "path": "cw"}', "--out", tmp_path / "bags",
              cwd=tmp_path)
     assert r.returncode == 1
     last = json.loads(r.stdout.strip().splitlines()[-1])

@@ -134,7 +134,7 @@ def test_hand_assembled_derivatives_equal_casadi_ad(variant, request):
     rng = np.random.default_rng(1)
     x = nlp.lift(small_problem.x0)
     x = x + 0.01 * rng.normal(size=x.size) * np.maximum(1.0, np.abs(x))
-    p = np.array([0.5, 0.5])
+    p = np.array([0.5, 0.5, 0.0])
     lam_g = rng.normal(size=nlp.ng)
     lam_f = 0.7
     ref = ca.Function("ref", [X, w], [f, ca.gradient(f, X), g, ca.jacobian(g, X),
@@ -170,7 +170,7 @@ def test_gauss_newton_effort_hessian_keeps_the_constraints_curvature_and_is_posi
     rng = np.random.default_rng(2)
     x = exact.lift(small_problem.x0)
     x = x + 0.01 * rng.normal(size=x.size) * np.maximum(1.0, np.abs(x))
-    p = np.array([0.5, 0.5])
+    p = np.array([0.5, 0.5, 0.0])
     lam_g = rng.normal(size=exact.ng)
     (_, jac_e, hess_e), (_, jac_n, hess_n) = exact.casadi_functions(), gn.casadi_functions()
     assert np.array_equal(np.array(ca.densify(jac_e(x, p)[1])), np.array(ca.densify(jac_n(x, p)[1])))
@@ -181,7 +181,7 @@ def test_gauss_newton_effort_hessian_keeps_the_constraints_curvature_and_is_posi
 
     H_cons = dense(hess_e, 0.0, lam_g)
     assert np.max(np.abs(dense(hess_n, 0.0, lam_g) - H_cons)) <= 1e-12 * np.max(np.abs(H_cons))
-    effort_only, no_lam = np.array([0.0, 1.0]), np.zeros(gn.ng)
+    effort_only, no_lam = np.array([0.0, 1.0, 0.0]), np.zeros(gn.ng)
     H_eff_gn = dense(hess_n, 1.0, no_lam, effort_only)
     H_eff_ex = dense(hess_e, 1.0, no_lam, effort_only)
     scale = np.max(np.abs(H_eff_ex))
@@ -228,7 +228,7 @@ def test_a_stage_sees_only_its_bounded_rows_with_the_same_derivatives(small_prob
     rng = np.random.default_rng(4)
     x = full.lift(small_problem.x0)
     x = x + 0.01 * rng.normal(size=x.size)
-    p = np.array([0.5, 0.5])
+    p = np.array([0.5, 0.5, 0.0])
     lam = rng.normal(size=part.ng)
     lam_full = np.zeros(full.ng)
     lam_full[rows] = lam

@@ -342,7 +342,7 @@ def test_malformed_tasks_are_rejected_naming_the_field_and_the_node_survives(gra
     g.task({"id": "s1", "subject": {"mass_kg": 500}})
     assert g.lines.event("rejected", "s1", 10)["status"]["reason"].startswith("subject.mass_kg:")
     # alive: the next (valid) task is answered
-    g.task({"id": "next", "formulation": "step"})
+    g.task({"id": "next", "formulation": "step", "path": "cw"})
     g.lines.event("accepted", "next", 10)
     g.lines.event("failed", "next", 10)
     assert g.node.poll() is None
@@ -379,14 +379,14 @@ def test_fuzz_each_malformed_message_gets_one_rejection(graph_factory):
     assert len(statuses) == len(msgs), (len(statuses), len(msgs))
     assert all(s["event"] == "rejected" and s["reason"] for s in statuses)
     print(f"{len(msgs)} malformed messages answered in {time.monotonic() - sent_at:.2f} s")
-    g.task({"id": "alive", "formulation": "step"})
+    g.task({"id": "alive", "formulation": "step", "path": "cw"})
     g.lines.event("failed", "alive", 10)
     assert g.node.poll() is None and _files(g.bag_dir) == []
 
 
 def test_unimplemented_formulation_fails_with_not_implemented(graph_factory):
     g = graph_factory()
-    g.task({"id": "curve", "formulation": "step"})
+    g.task({"id": "curve", "formulation": "step", "path": "cw"})
     acc = g.lines.event("accepted", "curve", 10)["status"]
     assert acc["queue_position"] == 0
     failed = g.lines.event("failed", "curve", 10)["status"]
@@ -512,7 +512,7 @@ def test_cancel_running_and_queued_tasks(graph_factory):
     time.sleep(0.5)
     assert g.lines.events_of("waiting") == ["accepted", "cancelled"]  # never started
     assert g.lines.events_of("long")[-1] == "cancelled"
-    g.task({"id": "after", "formulation": "step"})  # the worker is free again
+    g.task({"id": "after", "formulation": "step", "path": "cw"})  # the worker is free again
     g.lines.event("failed", "after", 10)
     assert _files(g.bag_dir) == []
 
@@ -521,11 +521,11 @@ def test_queue_full_is_rejected(graph_factory):
     g = graph_factory("queue_size:=1")
     g.task({"id": "q0", "solver": {"max_time_s": 60, **FAST_SOLVE}})
     assert g.lines.event("accepted", "q0", 10)["status"]["queue_position"] == 0
-    g.task({"id": "q1", "formulation": "step"})
+    g.task({"id": "q1", "formulation": "step", "path": "cw"})
     assert g.lines.event("accepted", "q1", 10)["status"]["queue_position"] == 1
-    g.task({"id": "q2", "formulation": "step"})
+    g.task({"id": "q2", "formulation": "step", "path": "cw"})
     assert g.lines.event("rejected", "q2", 10)["status"]["reason"] == "queue full"
-    g.task({"id": "q1", "formulation": "step"})  # the same id again
+    g.task({"id": "q1", "formulation": "step", "path": "cw"})  # the same id again
     assert "already queued" in g.lines.event("rejected", "q1", 10)["status"]["reason"]
     g.lines.send(op="cancel", id="q0")
     g.lines.event("cancelled", "q0", 20)
@@ -614,7 +614,7 @@ def test_publication_path_of_a_solved_motion(tmp_path):
 
 def test_jog_task_send_prints_the_events_and_exits_1_on_failure(graph_factory, tmp_path):
     g = graph_factory()
-    r = subprocess.run([str(BIN / "jog-task"), "send", '{"id": "cli_step"}', "--set", "formulation=step", "--wait",
+    r = subprocess.run([str(BIN / "jog-task"), "send", '{"id": "cli_step"}', "--set", "formulation=step", "--set", "path=cw", "--wait",
                         "--timeout", "20"], env=g.env, cwd=tmp_path, capture_output=True, text=True, timeout=40)
     assert r.returncode == 1, (r.stdout, r.stderr)
     lines = r.stdout.strip().splitlines()

@@ -164,7 +164,7 @@ def test_jog_study_list_shows_every_shipped_study():
     assert r.returncode == 0, r.stderr
     for p in shipped_studies():
         assert p.stem in r.stdout
-    assert "not implemented yet: formulation 'step'" in r.stdout  # what will fail for the solver of today
+    assert "not implemented yet" not in r.stdout  # every shipped case is a formulation and path the solver has
 
 
 # ---- the runner, with a stand-in for jog-predict -------------------------------------------------------------

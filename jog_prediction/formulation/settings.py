@@ -19,6 +19,7 @@ class StageSettings:
     # Continuation on the strength: the torque rows allow this multiple of the limits (1 = the real ones).
     torque_limit_scale: float = 1.0
     nodes: int | None = None  # this stage's time nodes (None: the formulation's); same control points
+    symmetry: float = 0.0  # w3 of the left step's position symmetry f3 (eq. 3.5); 0 elsewhere
 
 
 @dataclass(frozen=True)
@@ -63,6 +64,14 @@ class FormulationSettings:
     # "exact": the Lagrangian Hessian of the effort term with the torques' second derivatives; "gauss_newton":
     # 2 J_tau' J_tau only (config/solver.yaml says why)
     effort_hessian: str = "exact"
+    # The one-step formulation (thesis ch. 3): the stages of its left step and of its right step (their nodes
+    # counted per stride, like ``nodes``: a step takes half), and the acceleration slack of its boundary rows
+    step_left_stages: tuple[StageSettings, ...] = ()
+    step_right_stages: tuple[StageSettings, ...] = ()
+    step_acceleration_epsilon: float = 0.0
+    step_junction_position_band_m: float = 0.001  # the contact position band at a step's ends
+    step_end_tolerance: float = 0.0  # the right step's end posture within this of the left step's start
+    step_strength_effort_cap: bool = True  # strength_effort_cap in both steps' problems
     ipopt: tuple[tuple[str, Any], ...] = ()
     ipopt_warm_start: tuple[tuple[str, Any], ...] = ()  # extra IPOPT options of the stages after the first
     max_wall_time_s: float = 300.0
@@ -74,13 +83,25 @@ class FormulationSettings:
         form = dict(cfg.get("formulation", {}))
         ipopt = dict(cfg.get("ipopt", {}))
         wall = float(ipopt.pop("max_wall_time_s", cls.max_wall_time_s))
-        stages = tuple(StageSettings(str(s["name"]), float(s["tracking"]), float(s["effort"]),
-                                     str(s.get("constraints", "all")), float(s.get("torque_limit_scale", 1.0)),
-                                     int(s["nodes"]) if s.get("nodes") is not None else None)
-                       for s in cfg.get("stages", []))
-        for st in stages:
-            if not st.torque_limit_scale >= 1.0:
-                raise ValueError(f"config/solver.yaml: stage {st.name}: torque_limit_scale must be >= 1")
+        def stage_list(entries) -> tuple[StageSettings, ...]:
+            out = tuple(StageSettings(str(s["name"]), float(s["tracking"]), float(s["effort"]),
+                                      str(s.get("constraints", "all")), float(s.get("torque_limit_scale", 1.0)),
+                                      int(s["nodes"]) if s.get("nodes") is not None else None,
+                                      float(s.get("symmetry", 0.0)))
+                        for s in entries or [])
+            for st in out:
+                if not st.torque_limit_scale >= 1.0:
+                    raise ValueError(f"config/solver.yaml: stage {st.name}: torque_limit_scale must be >= 1")
+                if not st.symmetry >= 0.0:
+                    raise ValueError(f"config/solver.yaml: stage {st.name}: symmetry must be >= 0")
+            return out
+
+        stages = stage_list(cfg.get("stages", []))
+        step = dict(cfg.get("step", {}) or {})
+        unknown_step = set(step) - {"left_stages", "right_stages", "acceleration_epsilon", "junction_position_band_m",
+                                      "end_tolerance", "strength_effort_cap"}
+        if unknown_step:
+            raise ValueError(f"config/solver.yaml: unknown step settings {sorted(unknown_step)}")
         known = {f.name for f in dataclasses.fields(cls)}
         unknown = set(form) - known
         if unknown:
@@ -131,6 +152,12 @@ class FormulationSettings:
                       sample_rate_hz=float(cfg.get("sampling", {}).get("rate_hz", cls.sample_rate_hz)))
         if stages:
             kwargs["stages"] = stages
+        kwargs.update(step_left_stages=stage_list(step.get("left_stages")),
+                      step_right_stages=stage_list(step.get("right_stages")),
+                      step_acceleration_epsilon=float(step.get("acceleration_epsilon", 0.0)),
+                      step_junction_position_band_m=float(step.get("junction_position_band_m", 0.001)),
+                      step_end_tolerance=float(step.get("end_tolerance", 0.0)),
+                      step_strength_effort_cap=bool(step.get("strength_effort_cap", True)))
         settings = cls(**kwargs)
         if overrides:
             settings = dataclasses.replace(settings, **dict(overrides))

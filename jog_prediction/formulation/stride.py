@@ -16,7 +16,8 @@ Constraints, each a named block of rows per node (``NodeRows``) so a study can f
   every contact point at or above the ground;
 - unilateral contact and friction of the ground reaction (F_z >= 0, friction pyramid);
 - ZMP in the foot support region (eq. 2.12), written as (p - c) F_z in [a F_z, b F_z] so no division by F_z;
-- continuity between the ends of the stride (Table 4.1, eq. 4.8) on the first/last control points.
+- continuity between the ends of the stride (Table 4.1, eq. 4.8) on the first/last control points; for a step
+  of the one-step formulation (thesis ch. 3) its boundary rows instead (formulation/step.py).
 
 Double-support force split (the issue asks to state the method): the ZMP p of the total wrench is projected
 on the segment between the two feet's centres; the projection's barycentric weight alpha gives each foot its
@@ -44,6 +45,7 @@ from ..reference.alignment import ContactTiming, EventAlignment
 from ..model.limits import StrengthModel, TorqueLimits, load_strength_model, load_torque_limits
 from .bspline import BSplineBasis
 from .settings import FormulationSettings
+from .step import StepBoundary, boundary_rows, constrained_fit, symmetry_objective
 
 CONTACT_FRAMES = ("l_heel", "l_midfoot", "l_toe", "r_heel", "r_midfoot", "r_toe")
 FOOT_BODY_FRAMES = {"left": "l_sole", "right": "r_sole"}  # the foot wrench acts on the rear-foot body
@@ -170,6 +172,15 @@ class StrideProblem:
     tracking_reference: np.ndarray  # (n_track, 55)
     tracked: np.ndarray  # (55,) bool: the reference has the DOF
     x0: np.ndarray
+    # A step of the one-step formulation (plan.formulation "step"): its boundary rows replace the stride's
+    # continuity rows (formulation/step.py); None for a stride
+    boundary: StepBoundary | None = None
+
+    def symmetry_objective(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """(A, b) of the left step's f3 = ||A x - b||^2 (eq. 3.4, on the control points); None otherwise."""
+        if self.boundary is None or self.boundary.step != "left":
+            return None
+        return symmetry_objective(self.basis, self.plan.heading_rad)
 
     @property
     def tracking_dof_weights(self) -> np.ndarray:
@@ -473,14 +484,19 @@ def _kinematic_bounds(rows: NodeRows, plan: GaitPlan, t: float,
     lb = np.full(rows.size, -np.inf)
     ub = np.full(rows.size, np.inf)
     loaded = plan.contact_positions(t)
+    junction = _at_step_junction(plan, t)
     hs, vs, ps = rows.slice("contact_height"), rows.slice("contact_velocity"), rows.slice("contact_position")
     for k, name in enumerate(CONTACT_FRAMES):
         if name in loaded:
             lb[hs.start + k], ub[hs.start + k] = -settings.contact_height_band_m, settings.contact_height_band_m
+            if junction:  # a point loaded here may be unloaded ~2 ms later in the next step: not below the ground
+                lb[hs.start + k] = 0.0
             b = settings.contact_speed_band_mps
             lb[vs.start + 3 * k: vs.start + 3 * k + 3], ub[vs.start + 3 * k: vs.start + 3 * k + 3] = -b, b
             x, y = loaded[name]
             d = settings.contact_position_band_m
+            if junction:
+                d = min(d, settings.step_junction_position_band_m)
             lb[ps.start + 2 * k: ps.start + 2 * k + 2] = (x - d, y - d)
             ub[ps.start + 2 * k: ps.start + 2 * k + 2] = (x + d, y + d)
         else:
@@ -491,6 +507,23 @@ def _kinematic_bounds(rows: NodeRows, plan: GaitPlan, t: float,
         if any(name.startswith(prefix) for name in loaded):
             lb[rs.start + k], ub[rs.start + k] = -band, band
     return lb, ub
+
+
+def _at_step_junction(plan: GaitPlan, t: float) -> bool:
+    """A step's ends (thesis ch. 3), where it is joined to the step before and after it: t = 0 with the double
+    support it starts with, and t = T. The left step places the trailing foot at its start and the leading one at
+    its end within the contact band each; the right step plants that one foot from its strike (the left step's
+    end) to its toe-off (the left step's start, a stride on), so both places must agree to within the drift the
+    contact speed band allows over a stance (formulation/step.py, docs/formulation.md). And a point loaded there
+    may be unloaded ~2 ms into the next step (the double support ends), which its height band's lower half, with
+    the contact speed band, would not let it rise out of in time: at a junction loaded points are not below the
+    ground (a right step's kinematic stage failed with the left toe 1.5 mm below it)."""
+    if plan.formulation != "step":
+        return False
+    T = plan.duration_s
+    if t <= 1e-9 or t >= T - 1e-9:
+        return True
+    return any(a <= 1e-9 and t <= b + 1e-9 for a, b in plan.double_support_intervals())
 
 
 def _group(name: str, fn: ca.Function, rows: NodeRows, times: np.ndarray, plan: GaitPlan,
@@ -562,6 +595,7 @@ def plan_reference(reference, plan: GaitPlan, settings: FormulationSettings) -> 
     stride, so either meets the curved continuity; the straight path's reference is unchanged (+x only).
     """
     first = plan.foothold(0)
+    s0 = plan.start_s  # the right step of the one-step formulation reads the reference from T/2 on
     centre_x = float(np.mean([p.x_m for p in first.points]))
     if plan.turn != 0:  # the distance along the path: the start tangent's, where foothold 0 stands
         centre_x = float(np.mean([p.x_m * np.cos(plan.heading_rad) + p.y_m * np.sin(plan.heading_rad)
@@ -573,11 +607,14 @@ def plan_reference(reference, plan: GaitPlan, settings: FormulationSettings) -> 
     alignment = None
     if settings.reference_time_alignment == "events":
         second = plan.foothold(1)
-        plan_timing = ContactTiming(second.strike_time_s / T, (first.lift_off_time_s - first.strike_time_s) / T,
+        plan_timing = ContactTiming((second.strike_time_s + s0) / T, (first.lift_off_time_s - first.strike_time_s) / T,
                                     (second.lift_off_time_s - second.strike_time_s) / T)
         alignment = EventAlignment(reference.contact_timing, plan_timing)
     if plan.turn == 0:
-        return lambda t: reference.at_time(t, T, v, gt1_offset_m=x0, keep_surge=keep, alignment=alignment)
+        return lambda t: reference.at_time(np.asarray(t) + s0, T, v, gt1_offset_m=x0 - v * s0, keep_surge=keep,
+                                           alignment=alignment)
+    if s0:
+        raise ValueError("the one-step formulation's right step is planned on the straight path only")
     return lambda t: _bend_along_path(reference.at_time(t, T, v, gt1_offset_m=x0, keep_surge=keep,
                                                         alignment=alignment), plan)
 
@@ -622,8 +659,15 @@ def with_nodes(problem: StrideProblem, nodes: int) -> StrideProblem:
 
 
 def build_stride_problem(human: HumanModel, plan: GaitPlan, reference: ReferenceFn, tracked: Sequence[bool],
-                         settings: FormulationSettings | None = None) -> StrideProblem:
-    """The NLP pieces for one stride; ``reference(t)`` gives the (n, 55) tracking reference at times t."""
+                         settings: FormulationSettings | None = None,
+                         boundary: StepBoundary | None = None) -> StrideProblem:
+    """The NLP pieces for one stride, or one step of the one-step formulation (``plan.formulation == "step"``,
+    with its ``boundary``: formulation/step.py); ``reference(t)`` gives the (n, 55) tracking reference at
+    times t."""
+    if (plan.formulation == "step") != (boundary is not None):
+        raise ValueError("a step (plan.formulation 'step') needs its StepBoundary, and a stride has none")
+    if boundary is not None and plan.turn != 0:
+        raise ValueError("the one-step formulation is planned on the straight path only (thesis ch. 3)")
     settings = settings or FormulationSettings.load()
     T = plan.duration_s
     basis = BSplineBasis.clamped_uniform(settings.control_points, T)
@@ -644,13 +688,21 @@ def build_stride_problem(human: HumanModel, plan: GaitPlan, reference: Reference
     ref_track = np.asarray(reference(quad.times_s), dtype=float)
     # initial guess: the reference fitted by the spline with the stride's continuity, clipped into the limits
     t_fit = np.linspace(0.0, T, 8 * n)
-    P0 = periodic_fit(basis, t_fit, np.asarray(reference(t_fit), dtype=float), stride_turn(plan))
+    if boundary is None:
+        P0 = periodic_fit(basis, t_fit, np.asarray(reference(t_fit), dtype=float), stride_turn(plan))
+    else:  # the step's rows as equalities (the left step's f3 too: its start is a symmetric one)
+        A, lb, ub = boundary_rows(basis, plan.heading_rad, boundary, settings)
+        rhs = 0.5 * (lb + ub)
+        if boundary.step == "left":
+            Af, bf = symmetry_objective(basis, plan.heading_rad)
+            A, rhs = np.vstack([A, Af]), np.concatenate([rhs, bf])
+        P0 = constrained_fit(basis, t_fit, np.asarray(reference(t_fit), dtype=float), A, rhs)
     x0 = np.clip(P0.T.reshape(-1), lbx, ubx)
     return StrideProblem(
         human=human, plan=plan, settings=settings, basis=basis, groups=groups, sample_function=sample_fn,
         lbx=lbx, ubx=ubx, tracking_times=quad.times_s, tracking_weights=quad.weights,
         tracking_reference=ref_track, tracked=np.asarray(tracked, dtype=bool),
-        x0=x0,
+        x0=x0, boundary=boundary,
     )
 
 
@@ -804,9 +856,12 @@ def fore_aft_shape_nodes(problem: StrideProblem) -> list[tuple[int, float, int]]
 def linear_rows(problem: StrideProblem, constraints: str = "all") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(A, lb, ub) of the rows linear in the NLP's x (``problem.n_lifted_variables`` columns): the continuity
     rows (always bounded), then the vertical_load_shape rows (bounded when the stage's constraints name them)."""
-    X = ca.MX.sym("x", problem.n_variables)
-    gc, lbc, ubc = continuity_rows(problem, ca.reshape(X, problem.basis.n_ctrl, NDOF))
-    Gc = np.array(ca.densify(ca.Function("gc", [X], [ca.jacobian(gc, X)])(np.zeros(problem.n_variables))))
+    if problem.boundary is None:
+        X = ca.MX.sym("x", problem.n_variables)
+        gc, lbc, ubc = continuity_rows(problem, ca.reshape(X, problem.basis.n_ctrl, NDOF))
+        Gc = np.array(ca.densify(ca.Function("gc", [X], [ca.jacobian(gc, X)])(np.zeros(problem.n_variables))))
+    else:
+        Gc, lbc, ubc = boundary_rows(problem.basis, problem.plan.heading_rad, problem.boundary, problem.settings)
     pairs = vertical_load_shape_pairs(problem)
     fore = fore_aft_shape_nodes(problem)
     nc, ns = Gc.shape[0], len(pairs)

@@ -104,7 +104,7 @@ def _instance(problem: StrideProblem, budget: float, report, rows: np.ndarray | 
     X, w, f, g = nlp.expressions()
     lbg, ubg = nlp.bounds()
     opts = {f"ipopt.{k}": v for k, v in problem.settings.ipopt}
-    cb = _IterationCallback(X.shape[0], g.shape[0], 2, lbg, ubg, report)
+    cb = _IterationCallback(X.shape[0], g.shape[0], 3, lbg, ubg, report)
     grad_f, jac_g, hess_lag = nlp.casadi_functions()
     opts.update({"iteration_callback": cb, "print_time": False, "ipopt.sb": "yes", "ipopt.max_wall_time": budget,
                  "grad_f": grad_f, "jac_g": jac_g, "hess_lag": hess_lag,
@@ -208,7 +208,7 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
     lam_x = np.zeros_like(x)
     lam_g_full = np.zeros(0)
     previous: _Instance | None = None
-    previous_weights: tuple[float, float] | None = None
+    previous_weights: tuple[float, float, float] | None = None
     stages: list[SolveStage] = []
     stage_x: list[np.ndarray] = []
     message = ""
@@ -229,7 +229,8 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
         nlp = inst.nlp
         x_full = nlp.lift(x) if start is None else start.x  # the lifted ground wrenches where the motion puts them
         lbx, ubx = nlp.variable_bounds(problem.lbx, problem.ubx, x_full)
-        args = dict(x0=x_full, p=[st.tracking, st.effort], lbx=lbx, ubx=ubx, lbg=lbg_s, ubg=ubg_s)
+        weights = (st.tracking, st.effort, st.symmetry)
+        args = dict(x0=x_full, p=list(weights), lbx=lbx, ubx=ubx, lbg=lbg_s, ubg=ubg_s)
         run = inst.cold
         if start is not None:
             args.update(lam_x0=start.lam_x, lam_g0=start.lam_g[nlp.kept])
@@ -240,7 +241,7 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
             # They are the previous objective's: after a change of the weights (kinematic -> ground) they
             # misled IPOPT (the ground stage took 561 iterations with them, 91 from zero multipliers), so
             # they are carried only between stages with the same objective.
-            if (st.tracking, st.effort) == previous_weights:
+            if weights == previous_weights:
                 lam_x[nlp.n_ctrl_vars:] = 0.0
                 args.update(lam_x0=lam_x, lam_g0=lam_g_full[nlp.kept])
             run = inst.warm
@@ -249,7 +250,7 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
             # solution (the cold start's bound push put the first iterate 25.6 off the new grid's rows, and
             # the final stage on 71 nodes took 107 iterations from there, 85 from the kept point)
             run = inst.warm
-        previous, previous_weights = inst, (st.tracking, st.effort)
+        previous, previous_weights = inst, weights
         sol = run(**args)
         stats = run.stats()
         x_full = np.array(sol["x"]).ravel()
@@ -261,7 +262,10 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
         viol = float(np.max(np.concatenate([[0.0], lbg_s - gval, gval - ubg_s])))
         status = str(stats.get("return_status", "unknown"))
         ok = status in _SUCCESS
-        stages.append(SolveStage(st.name, {"tracking": st.tracking, "effort": st.effort}, ok, status,
+        stage_weights = {"tracking": st.tracking, "effort": st.effort}
+        if st.symmetry:
+            stage_weights["symmetry"] = st.symmetry
+        stages.append(SolveStage(st.name, stage_weights, ok, status,
                                  int(stats.get("iter_count", 0)), time.perf_counter() - t0,
                                  float(sol["f"]), viol))
         if not ok and start is not None and not (state.get("timed_out") or state.get("cancelled")):
@@ -282,12 +286,16 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
                       f"(constraint violation {viol:.3g})"
             break
     f1, f2 = inst.nlp.objective_terms(inst.nlp.lift(x))
+    terms = {"tracking": f1, "effort": f2}
+    f3 = inst.nlp.symmetry_term(x)
+    if f3 is not None:
+        terms["symmetry"] = f3
     success = len(stages) == len(stage_list) and all(s.success for s in stages)
     summary = SolveSummary(
         task_id="",
         success=success,
         message=message,
-        objective_terms={"tracking": f1, "effort": f2},
+        objective_terms=terms,
         constraint_violation=stages[-1].constraint_violation if stages else float("nan"),
         iterations=sum(s.iterations for s in stages),
         wall_time_s=time.perf_counter() - t_setup,
@@ -326,4 +334,24 @@ def sample_motion(problem: StrideProblem, x: np.ndarray, summary: SolveSummary, 
         task_id=task_id, dof_names=DOF_NAMES, time_s=t, q=q, qd=qd, qdd=qdd, tau=tau,
         grf_left=WL.T.copy(), grf_right=WR.T.copy(), zmp=zmp, urdf=problem.human.to_urdf(),
         body_weight_n=bw, summary=summary, stride_turn=stride_turn(problem.plan),
+    )
+
+
+def join_steps(left: Motion, right: Motion, summary: SolveSummary, task_id: str) -> Motion:
+    """The one-step formulation's two steps as one stride (thesis sec. 3.1.7: the right step starts where the left
+    one ends): the right step's samples follow the left step's, shifted by its duration, without its first sample
+    (the junction, which the left step's last one already is). Both were sampled at the same rate."""
+    T = float(left.time_s[-1])
+    if abs((right.time_s[1] - right.time_s[0]) - (left.time_s[1] - left.time_s[0])) > 1e-12:
+        raise ValueError("the two steps must be sampled on the same time step")
+
+    def cat(a, b):
+        return np.concatenate([np.asarray(a), np.asarray(b)[1:]], axis=0)
+
+    return Motion(
+        task_id=task_id, dof_names=left.dof_names, time_s=cat(left.time_s, T + right.time_s),
+        q=cat(left.q, right.q), qd=cat(left.qd, right.qd), qdd=cat(left.qdd, right.qdd), tau=cat(left.tau, right.tau),
+        grf_left=cat(left.grf_left, right.grf_left), grf_right=cat(left.grf_right, right.grf_right),
+        zmp=cat(left.zmp, right.zmp), urdf=left.urdf, body_weight_n=left.body_weight_n, summary=summary,
+        stride_turn=None,
     )

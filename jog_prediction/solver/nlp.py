@@ -13,8 +13,9 @@ Why w is a variable: the wrench the motion needs depends on all 55 DOFs, and thr
 wrench so did every torque row of both legs. With w, only its six defining rows are that dense; a torque row
 sees its joint's chain and w. The factorisation's work goes with the sum of the rows' squared widths.
 
-The objective is w1 f1 + w2 f2: f1 (tracking) is quadratic in x with a constant Hessian; f2 (effort) is a sum
-of node terms handled like the constraints. (w1, w2) are the NLP parameters, so one solver serves both stages.
+The objective is w1 f1 + w2 f2 + w3 f3: f1 (tracking) is quadratic in x with a constant Hessian; f2 (effort) is a
+sum of node terms handled like the constraints; f3 (the left step's position symmetry, eq. 3.4; none for a
+stride) is ||A x - b||^2, quadratic too. (w1, w2, w3) are the NLP parameters, so one solver serves every stage.
 """
 from __future__ import annotations
 
@@ -270,6 +271,10 @@ class StrideNLP:
         self.track_lin = 2.0 * np.einsum("kn,ikl,li->ni", Bt, Wt, ref, optimize=True)  # (n, 55)
         self.track_const = float(np.einsum("ki,ikl,li->", ref, Wt, ref, optimize=True))
         self.track_mask = problem.tracking_dof_weights
+        # f3 = ||A x - b||^2 on the control points (the left step of the one-step formulation), else none
+        sym = problem.symmetry_objective()
+        self.sym_A, self.sym_b = (None, None) if sym is None else (np.asarray(sym[0], dtype=float),
+                                                                   np.asarray(sym[1], dtype=float))
 
         # rows linear in x: continuity (control points), vertical load shape (w)
         assert problem.n_lifted_variables == self.nx
@@ -326,6 +331,10 @@ class StrideNLP:
         Hpat[np.arange(NDOF), :, np.arange(NDOF), :] = True
         Hfull = np.zeros((self.nx, self.nx), dtype=bool)
         Hfull[:nP, :nP] = Hpat.reshape(nP, nP)
+        sym_H = None
+        if self.sym_A is not None:  # f3's constant Hessian 2 A'A couples each DOF's end control points with its mirror's
+            sym_H = 2.0 * self.sym_A.T @ self.sym_A
+            Hfull[:nP, :nP] |= sym_H != 0.0
         for gr in self.groups:
             if not gr.nw:
                 continue
@@ -375,6 +384,11 @@ class StrideNLP:
         self._ttarget = lookup[ti[keep] * n + tj[keep], ti[keep] * n + tl[keep]]
         self._tvals = self.track_H[ti[keep], tj[keep], tl[keep]]
         assert np.all(self._ttarget >= 0)
+        self._starget, self._svals = np.zeros(0, dtype=np.int64), np.zeros(0)
+        if sym_H is not None:
+            sr, sc = np.nonzero(np.triu(sym_H))
+            self._starget, self._svals = lookup[sr, sc], sym_H[sr, sc]
+            assert np.all(self._starget >= 0)
         self._buffers = {}
         self._derivative_cache: dict[int, tuple[np.ndarray, tuple[np.ndarray, ...]]] = {}
 
@@ -453,6 +467,13 @@ class StrideNLP:
         f1, _ = self._tracking(self.control_points(x))
         return f1, f2
 
+    def symmetry_term(self, x: np.ndarray) -> float | None:
+        """f3 at x (eq. 3.4), or None when the problem has no symmetry objective."""
+        if self.sym_A is None:
+            return None
+        r = self.sym_A @ np.asarray(x, dtype=float).ravel()[:self.n_ctrl_vars] - self.sym_b
+        return float(r @ r)
+
     def g_value(self, x) -> np.ndarray:
         x = self._full(x)
         parts = [self._call(gr.f_val, *gr.inputs(self.node_states(x, gr), x))[0] for gr in self.groups]
@@ -483,8 +504,13 @@ class StrideNLP:
 
     def grad_f(self, x, p, out_f, out_grad):
         w1, w2 = float(p[0]), float(p[1])
+        w3 = float(p[2]) if len(p) > 2 else 0.0
         f1, g1 = self._tracking(self.control_points(x))
         f, grad = w1 * f1, w1 * g1
+        if w3 != 0.0 and self.sym_A is not None:
+            r = self.sym_A @ np.asarray(x, dtype=float)[:self.n_ctrl_vars] - self.sym_b
+            f += w3 * float(r @ r)
+            grad[:self.n_ctrl_vars] += w3 * 2.0 * (self.sym_A.T @ r)
         if w2 != 0.0:
             for gr in self.groups:
                 if not np.any(gr.effort_weights):
@@ -517,6 +543,7 @@ class StrideNLP:
 
     def hess_lag(self, x, p, lam_f, lam_g, out_h):
         w1, w2 = float(p[0]), float(p[1])
+        w3 = float(p[2]) if len(p) > 2 else 0.0
         sf = float(lam_f[0])
         Hx = None
         lam_g = self.full_multipliers(lam_g)
@@ -558,12 +585,14 @@ class StrideNLP:
             nz[self._hpp_idx] += Hx.reshape(-1)[self._hpp_flat]
         if w1 != 0.0:
             nz[self._ttarget] += sf * w1 * self._tvals
+        if w3 != 0.0:
+            nz[self._starget] += sf * w3 * self._svals
         out_h[:] = nz
 
     # ---- CasADi wrappers --------------------------------------------------------------------------------
     def casadi_functions(self):
         sx = ca.Sparsity.dense(self.nx)
-        sp = ca.Sparsity.dense(2)
+        sp = ca.Sparsity.dense(3)
         s1 = ca.Sparsity.dense(1)
         sg = ca.Sparsity.dense(self.ng)
         self._cb = [
@@ -577,7 +606,7 @@ class StrideNLP:
     def expressions(self):
         """x, p, f, g as MX, for IPOPT's function evaluations (line search) through the same node maps."""
         X = ca.MX.sym("x", self.nx)
-        w = ca.MX.sym("w", 2)
+        w = ca.MX.sym("w", 3)
         P = ca.reshape(X[:self.n_ctrl_vars], self.n, NDOF)
         gs, f2 = [], 0
         for gr in self.groups:
@@ -598,7 +627,10 @@ class StrideNLP:
         g = ca.vertcat(*gs, ca.mtimes(ca.DM(self.Gc), X))
         if not self._all_rows:
             g = g[self.kept.tolist()]
-        return X, w, w[0] * f1 + w[1] * f2, g
+        f = w[0] * f1 + w[1] * f2
+        if self.sym_A is not None:
+            f = f + w[2] * ca.sumsqr(ca.mtimes(ca.DM(self.sym_A), X[:self.n_ctrl_vars]) - ca.DM(self.sym_b))
+        return X, w, f, g
 
     def bounds(self, constraints: str = "all", torque_limit_scale: float = 1.0):
         lb, ub = self.full_bounds(self.problem, constraints, torque_limit_scale)

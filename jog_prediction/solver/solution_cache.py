@@ -61,6 +61,8 @@ def problem_key(problem: StrideProblem) -> str:
         h.update(np.ascontiguousarray(arr, dtype=float).tobytes())
     for group in problem.groups:
         h.update(_function_digest(group.function))
+    if problem.boundary is not None:  # a step: which one, and the right step's junction states
+        h.update(problem.boundary.key())
     return h.hexdigest()[:32]
 
 
@@ -86,6 +88,8 @@ def structure_key(problem: StrideProblem) -> str:
         h.update(np.ascontiguousarray(arr, dtype=float).tobytes())
     for group in problem.groups:
         h.update(f"{group.name} {group.rows.blocks} {group.times.size}".encode())
+    if problem.boundary is not None:  # which step; the right step's junction states change with the loads
+        h.update(problem.boundary.step.encode())
     return h.hexdigest()[:32]
 
 

@@ -294,11 +294,9 @@ class StudyResult:
 
 
 def _periodicity(study: Study, case: Case) -> str:
-    """What the audit expects of the motion's ends: a stride returns to its start, a step to its mirror."""
-    try:
-        return "step" if study.case_task(case).formulation == "step" else "stride"
-    except Exception:
-        return "stride"
+    """What the audit expects of the motion's ends: a stride returns to its start. So does a case of the one-step
+    formulation, whose bag holds its two steps joined into one stride (pipeline._predict_steps)."""
+    return "stride"
 
 
 def _one_line(text: object) -> str:

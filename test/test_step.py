@@ -1,0 +1,269 @@
+"""The one-step formulation (thesis ch. 3): the right step's plan, the boundary rows and the symmetry objective
+on small problems, and one real solve of the straight step task, checked from its bag with pinocchio."""
+from __future__ import annotations
+
+import dataclasses
+import json
+import subprocess
+import sys
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from jog_msgs_py.task import load_task, thesis_task_path
+from jog_prediction import pipeline
+from jog_prediction.analysis.audit import audit_motion, dof_permutation, load_urdf_model
+from jog_prediction.bag import read_motion
+from jog_prediction.formulation.bspline import BSplineBasis
+from jog_prediction.formulation.settings import FormulationSettings
+from jog_prediction.formulation.step import (StepBoundary, boundary_rows, constrained_fit, end_states, mirror_rows,
+                                             per_step, step_settings, symmetry_dofs)
+from jog_prediction.formulation.stride import linear_rows
+from jog_prediction.gait.plan import make_gait_plan
+from jog_prediction.model.joints import DOF_INDEX, DOF_NAMES, NDOF, mirror_matrix
+from jog_prediction.solver.ipopt import join_steps
+from jog_prediction.solver.nlp import StrideNLP
+
+from pathlib import Path
+
+BIN = Path(sys.executable).parent
+
+
+def _step_task(**changes):
+    return dataclasses.replace(load_task(thesis_task_path()), formulation="step", **changes)
+
+
+def test_the_right_step_starts_at_the_right_strike_on_the_strides_footholds():
+    stride = make_gait_plan()
+    left = make_gait_plan(formulation="step")
+    right = make_gait_plan(formulation="step", step="right")
+    T = stride.stride_time_s
+    assert left.duration_s == pytest.approx(T / 2) and right.duration_s == pytest.approx(T / 2)
+    assert right.start_s == pytest.approx(T / 2) and left.start_s == 0.0
+    for t in np.linspace(0.0, T / 2, 37):  # the right step's clock is the stride's, half a stride on
+        assert right.stance_feet(t) == stride.stance_feet(t + T / 2)
+        a, b = right.contact_positions(t), stride.contact_positions(t + T / 2)
+        assert set(a) == set(b) and all(np.allclose(a[f], b[f]) for f in a)
+        assert left.stance_feet(t) == stride.stance_feet(t)
+    assert right.stance_footholds(0.1)[0].side == "right"
+    assert right.foothold(1).strike_time_s == pytest.approx(0.0)
+    with pytest.raises(ValueError, match="step='right'"):
+        make_gait_plan(step="right")
+
+
+def test_symmetry_applies_to_every_dof_but_gt1_and_the_arms_and_shoulders():
+    names = [DOF_NAMES[i] for i in symmetry_dofs()]
+    assert "GT1" not in names and "GT2" in names and "RightHip_FlexionExtension" in names
+    assert not [n for n in names if any(p in n for p in ("Clavicle", "Shoulder", "Elbow", "Wrist"))]
+    assert len(names) == NDOF - 1 - 18  # Table 3.1 less GT1 and nine arm and shoulder DOFs per side
+
+
+@pytest.mark.parametrize("heading", [0.0, 0.4])
+def test_mirror_rows_vanish_for_a_mirrored_posture(heading):
+    """q(T) = mirror(q(0)) about the path's line (Table 3.1; at a heading h the pelvis is reflected about the
+    line and the yaw about h changes sign) makes every position row zero; a change of one end breaks it."""
+    basis = BSplineBasis.clamped_uniform(9, 0.35)
+    P = np.random.default_rng(3).normal(size=(9, NDOF))
+    i1, i2, iy = DOF_INDEX["GT1"], DOF_INDEX["GT2"], DOF_INDEX["GR1"]
+    c, s = np.cos(2 * heading), np.sin(2 * heading)
+    P[8] = mirror_matrix() @ P[0]  # a clamped spline's end control points are its end positions
+    P[8, [i1, i2]] = np.array([[c, s], [s, -c]]) @ P[0, [i1, i2]]  # the reflection about the heading line
+    P[8, iy] = 2 * heading - P[0, iy]
+    A, b = mirror_rows(basis, heading, 0, symmetry_dofs())
+    x = P.T.reshape(-1)
+    assert np.max(np.abs(A @ x - b)) < 1e-12
+    x[DOF_INDEX["RightKnee_ExtensionFlexion"] * 9 + 8] += 0.1
+    assert np.max(np.abs(A @ x - b)) == pytest.approx(0.1)
+
+
+def test_steps_count_control_points_and_nodes_at_the_strides_spacing():
+    assert per_step(15, spans=True) == 9 and per_step(9, spans=True) == 6  # the thesis: 9 per stride, 6 per step
+    assert per_step(21) == 11 and per_step(51) == 26
+    s = step_settings(FormulationSettings.load(overrides={"control_points": 15, "nodes": 21}), "left")
+    assert (s.control_points, s.nodes) == (9, 11)
+    assert [st.name for st in s.stages][0] == "left step kinematic"
+    assert [st.symmetry for st in s.stages] == [0.0, 0.2, 0.2]  # eq. 3.5: w3 = 0.2 after the kinematic stage
+    assert [(st.tracking, st.effort) for st in s.stages][1:] == [(0.4, 0.4), (0.4, 0.4)]
+    r = step_settings(FormulationSettings.load(), "right")
+    assert [(st.tracking, st.effort, st.symmetry) for st in r.stages][1:] == [(0.5, 0.5, 0.0)] * 2  # sec. 3.1.6
+
+
+@pytest.fixture(scope="module")
+def small_steps():
+    """A small left step and the right step joined to its initial guess (the mathematics does not depend on the
+    size)."""
+    task = _step_task()
+    task = dataclasses.replace(task, solver=dataclasses.replace(task.solver, control_points=9, nodes=5))
+    _, _, left = pipeline._problem_for(task, StepBoundary("left"))
+    start, end = end_states(left.basis, left.control_points(left.x0))
+    _, _, right = pipeline._problem_for(task, StepBoundary("right", start, end))
+    return left, right
+
+
+def test_the_initial_guesses_meet_the_steps_boundary_rows(small_steps):
+    """The initial guess's fit meets them, and the guess is that fit clipped into the joint limits."""
+    left, right = small_steps
+    A, lb, ub = boundary_rows(left.basis, left.plan.heading_rad, left.boundary, left.settings)
+    full = linear_rows(left)[0]
+    assert np.array_equal(full[:A.shape[0], :left.n_variables], A)  # the NLP's linear rows start with them
+    Af, bf = left.symmetry_objective()
+    t = np.linspace(0.0, left.basis.duration_s, 40)
+    y = np.sin(np.outer(t, np.arange(1, NDOF + 1)) * 7.0 + np.arange(NDOF))  # any motion
+    P = constrained_fit(left.basis, t, y, np.vstack([A, Af]), np.concatenate([0.5 * (lb + ub), bf]))
+    x = P.T.reshape(-1)
+    g = A @ x
+    assert np.all(g >= lb - 1e-9) and np.all(g <= ub + 1e-9)
+    assert float(np.sum((Af @ x - bf) ** 2)) < 1e-12  # the fit starts symmetric
+    assert np.array_equal(left.x0, np.clip(left.x0, left.lbx, left.ubx))
+    assert right.symmetry_objective() is None
+    # the right step starts exactly where the left one ends (eq. 3.16)
+    q0 = right.basis.evaluate(right.control_points(right.x0), np.array([0.0]))[0][0]
+    qT = left.basis.evaluate(left.control_points(left.x0), np.array([left.basis.duration_s]))[0][0]
+    assert np.max(np.abs(q0 - qT)) < 1e-9
+
+
+def test_the_right_steps_rows_pin_its_ends_to_the_left_step():
+    basis = BSplineBasis.clamped_uniform(9, 0.35)
+    rng = np.random.default_rng(5)
+    start, end = rng.normal(size=(3, NDOF)), rng.normal(size=(3, NDOF))
+    settings = FormulationSettings.load()
+    A, lb, ub = boundary_rows(basis, 0.0, StepBoundary("right", start, end), settings)
+    assert A.shape[0] == 2 * NDOF - 1  # q at 0 (55) and at T but GT1 (54)
+    assert np.all(lb[:NDOF] == ub[:NDOF]) and np.allclose(lb[:NDOF], end[0])  # the start: exact
+    tol = settings.step_end_tolerance
+    assert 0.0 <= tol < 1e-3  # within the audit's periodicity tolerance
+    assert np.allclose(ub[NDOF:] - lb[NDOF:], 2 * tol)
+    with pytest.raises(ValueError, match="left_start"):
+        StepBoundary("right")
+
+
+def test_a_steps_ends_hold_the_loaded_points_closer_than_its_stance(small_steps):
+    left, _ = small_steps
+    kin = left.groups[1]
+    ps = kin.rows.slice("contact_position")
+    width = kin.ubg[ps] - kin.lbg[ps]
+    finite = np.isfinite(width)
+    ends = (kin.times <= 1e-9) | (kin.times >= left.plan.duration_s - 1e-9)
+    assert np.allclose(width[:, ends][finite[:, ends]], 2 * left.settings.step_junction_position_band_m)
+    middle = np.abs(kin.times - 0.5 * left.plan.duration_s) < 0.02
+    assert np.allclose(width[:, middle][finite[:, middle]], 2 * left.settings.contact_position_band_m)
+
+
+def test_the_symmetry_term_derivatives_equal_casadi_ad(small_steps):
+    """f3 (eq. 3.4) in the hand-assembled gradient and Hessian, against CasADi's AD of the whole NLP."""
+    left, _ = small_steps
+    left = dataclasses.replace(left, settings=dataclasses.replace(left.settings, effort_hessian="exact"))
+    nlp = StrideNLP(left)
+    X, w, f, g = nlp.expressions()
+    rng = np.random.default_rng(7)
+    x = nlp.lift(left.x0)
+    x = x + 0.01 * rng.normal(size=x.size) * np.maximum(1.0, np.abs(x))
+    p = np.array([0.4, 0.4, 0.2])
+    lam_g = rng.normal(size=nlp.ng)
+    ref = ca.Function("ref", [X, w], [f, ca.gradient(f, X), ca.triu(ca.hessian(0.7 * f + ca.dot(ca.DM(lam_g), g),
+                                                                              X)[0])])
+    f_ref, gf_ref, H_ref = (np.array(ca.densify(v)) for v in ref(x, p))
+    grad_f, _, hess_lag = nlp.casadi_functions()
+    fv, gf = grad_f(x, p)
+    H = np.array(ca.densify(hess_lag(x, p, 0.7, lam_g)))
+    assert float(fv) == pytest.approx(float(f_ref.ravel()[0]), rel=1e-12)
+    assert np.max(np.abs(np.array(gf).ravel() - gf_ref.ravel())) <= 1e-9 * np.max(np.abs(gf_ref))
+    assert np.max(np.abs(H - H_ref)) <= 1e-9 * np.max(np.abs(H_ref))
+    Hpat = np.array(ca.DM(nlp.hess_sp, 1.0).full()) != 0
+    assert not np.any((H_ref != 0) & ~Hpat)
+    # and w3 is the symmetry's alone: without it f3 drops out
+    f0 = float(grad_f(x, np.array([0.4, 0.4, 0.0]))[0])
+    assert float(fv) - f0 == pytest.approx(0.2 * nlp.symmetry_term(x), rel=1e-9)
+
+
+def test_join_steps_puts_the_right_step_after_the_left_without_repeating_the_junction():
+    def motion(t0, n, value):
+        from jog_prediction.motion import Motion, SolveSummary
+
+        t = np.linspace(0.0, 0.1, n)
+        z = np.full((n, NDOF), value)
+        w = np.zeros((n, 6))
+        return Motion(task_id="x", dof_names=DOF_NAMES, time_s=t, q=z, qd=z, qdd=z, tau=z, grf_left=w, grf_right=w,
+                      zmp=np.zeros((n, 3)), urdf="", body_weight_n=1.0,
+                      summary=SolveSummary("x", True, "", {}, 0.0, 0, 0.0))
+
+    left, right = motion(0, 21, 1.0), motion(0, 21, 2.0)
+    joined = join_steps(left, right, left.summary, "x")
+    assert len(joined.time_s) == 41 and joined.time_s[-1] == pytest.approx(0.2)
+    assert np.allclose(np.diff(joined.time_s), 0.005)
+    assert joined.q[20, 0] == 1.0 and joined.q[21, 0] == 2.0
+    with pytest.raises(ValueError, match="same time step"):
+        join_steps(left, motion(0, 11, 2.0), left.summary, "x")
+
+
+def test_the_step_formulation_on_a_curve_fails_with_a_reason():
+    result = pipeline.predict(_step_task(path="ccw"), cache=False)
+    assert not result.success
+    assert "path 'ccw'" in result.summary.message and "formulation 'stride'" in result.summary.message
+
+
+# ---- one real solve ---------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def step_solved(tmp_path_factory):
+    """(the JSON summary, the recorded motion) of `jog-predict solve` of the thesis task with formulation step."""
+    out = tmp_path_factory.mktemp("step")
+    proc = subprocess.run([str(BIN / "jog-predict"), "solve", str(thesis_task_path()), "--set", "formulation=step",
+                           "--set", "id=straight_step", "--out", str(out)],
+                          capture_output=True, text=True, timeout=3600, cwd=out)
+    lines = proc.stdout.strip().splitlines()
+    assert lines, f"jog-predict printed nothing; stderr tail:\n{proc.stderr[-3000:]}"
+    summary = json.loads(lines[-1])
+    assert proc.returncode == 0 and summary["success"], (
+        f"the step task did not solve: {summary.get('message')}\nstderr tail:\n{proc.stderr[-3000:]}")
+    return summary, read_motion(out / "straight_step")
+
+
+def test_the_step_solve_runs_both_steps_stages_and_joins_them_into_one_stride(step_solved):
+    summary, rec = step_solved
+    names = [s["name"] for s in summary["stages"]]
+    assert names[:3] == ["left step kinematic", "left step ground", "left step tracking+effort+symmetry"]
+    assert names[3:] == ["right step kinematic", "right step ground", "right step tracking+effort"]
+    assert all(s["success"] for s in summary["stages"])
+    plan = make_gait_plan()
+    assert rec.time_s[-1] == pytest.approx(plan.stride_time_s, abs=1e-9)  # one stride: two steps
+    assert summary["extra"]["steps_to_marker"] % 2 == 1  # thesis sec. 3.1.1: an odd number of steps
+    assert summary["objective_terms"]["symmetry"] >= 0.0
+
+
+def test_the_joined_stride_passes_the_audit_and_its_torques_are_inverse_dynamics(step_solved):
+    _, rec = step_solved
+    report = audit_motion(rec, periodicity="stride")
+    assert report.passed, report.failure_reason()
+    # the key one again, in a few lines: the published torques are RNEA with the published foot wrenches
+    model = load_urdf_model(rec.urdf)
+    data = model.createData()
+    perm = dof_permutation(model, rec.dof_names)
+    Q, V, A, TAU = (np.asarray(x)[:, perm] for x in (rec.q, rec.qd, rec.qdd, rec.tau))
+    worst = 0.0
+    for k in range(0, len(rec.time_s), 7):
+        pin.forwardKinematics(model, data, Q[k], V[k])
+        pin.updateFramePlacements(model, data)
+        fext = pin.StdVec_Force()
+        for _ in range(model.njoints):
+            fext.append(pin.Force.Zero())
+        for frame, W in (("l_sole", rec.grf_left[k]), ("r_sole", rec.grf_right[k])):
+            j = model.frames[model.getFrameId(frame)].parentJoint
+            fext[j] = fext[j] + data.oMi[j].actInv(pin.Force(np.asarray(W[:3]), np.asarray(W[3:])))
+        tau = pin.rnea(model, data, Q[k], V[k], A[k], fext)
+        worst = max(worst, float(np.max(np.abs(tau[6:] - TAU[k, 6:]))))
+    assert worst < 0.01 * float(np.max(np.abs(TAU[:, 6:])))
+
+
+def test_the_steps_meet_in_position_and_the_stride_returns_to_its_start(step_solved):
+    summary, rec = step_solved
+    q = np.asarray(rec.q)
+    mid = int(np.argmin(np.abs(rec.time_s - 0.5 * rec.time_s[-1])))
+    # no jump in position across the junction sample (eq. 3.16), though the velocities may change there
+    step = np.abs(np.diff(q, axis=0))
+    assert np.max(step[mid - 1:mid + 1]) < 3 * np.max(np.median(step, axis=0)) + 1e-3
+    gt1 = DOF_INDEX["GT1"]
+    keep = np.arange(NDOF) != gt1
+    assert np.max(np.abs(q[-1, keep] - q[0, keep])) < 1e-3
+    assert summary["extra"]["junction_velocity_jump"]["largest_rad_s"] >= 0.0
