@@ -153,6 +153,10 @@ step:
   # formulation.strength_effort_cap in both steps: without it the straight step's upper spine rotation reached
   # 51.4 N*m against its 45 N*m URDF effort (1.14x, the audit's effort_limits), as the ccw stride's did.
   strength_effort_cap: true
+  # formulation.zmp_lateral_inset_m in both steps: with the cap alone the joined stride's left centre of pressure
+  # went 5.29 cm off its foot's contact points (audit limit 5 cm) at t = 0.274 s, in single support, where the
+  # support rectangle's corners lie 5.05 cm from them (as the ccw stride's did).
+  zmp_lateral_inset_m: 0.005
 
 ipopt:
   tol: 1.0e-4                  # thesis used 1e-3 optimality and feasibility tolerances (SNOPT); tighter here
