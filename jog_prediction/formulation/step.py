@@ -174,7 +174,6 @@ def constrained_fit(basis: BSplineBasis, t: np.ndarray, y: np.ndarray, A: np.nda
     return sol[:NDOF * n].reshape(NDOF, n).T
 
 
-
 def per_step(count_per_stride: int, spans: bool = False) -> int:
     """A stride's count of control points (``spans``: n - 3 knot spans) or of time nodes (n - 1 intervals) for
     one step at the same spacing: the thesis's 9 control points per stride are its 6 per step (sec. 3.1)."""
@@ -203,34 +202,3 @@ def end_states(basis: BSplineBasis, P: np.ndarray) -> tuple[np.ndarray, np.ndarr
     the right step is joined to."""
     q, qd, qdd = basis.evaluate(P, np.array([0.0, basis.duration_s]))
     return np.stack([q[0], qd[0], qdd[0]]), np.stack([q[1], qd[1], qdd[1]])
-
-
-def per_step(count_per_stride: int, spans: bool = False) -> int:
-    """A stride's count of control points (``spans``: n - 3 knot spans) or of time nodes (n - 1 intervals) for
-    one step at the same spacing: the thesis's 9 control points per stride are its 6 per step (sec. 3.1)."""
-    k = 3 if spans else 1
-    return int(math.ceil((int(count_per_stride) - k) / 2.0)) + k
-
-
-def step_settings(settings: FormulationSettings, step: str) -> FormulationSettings:
-    """The settings of one step: its control points and nodes at the stride's spacing (``per_step``) and its
-    own stages (config/solver.yaml ``step``), named after the step so that progress says which is running."""
-    import dataclasses
-
-    stages = settings.step_left_stages if step == "left" else settings.step_right_stages
-    if not stages:
-        raise ValueError(f"config/solver.yaml: step.{step}_stages lists no stages")
-    stages = tuple(dataclasses.replace(st, name=f"{step} step {st.name}",
-                                       nodes=None if st.nodes is None else per_step(st.nodes)) for st in stages)
-    return dataclasses.replace(settings, control_points=per_step(settings.control_points, spans=True),
-                               nodes=per_step(settings.nodes), stages=stages,
-                               strength_effort_cap=settings.step_strength_effort_cap or settings.strength_effort_cap,
-                               zmp_lateral_inset_m=max(settings.step_zmp_lateral_inset_m, settings.zmp_lateral_inset_m))
-
-
-def end_states(basis: BSplineBasis, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(3, 55) q, q', q'' at t = 0 and at t = T of control points P (n, 55): a solved left step's ends, which
-    the right step is joined to."""
-    q, qd, qdd = basis.evaluate(P, np.array([0.0, basis.duration_s]))
-    return np.stack([q[0], qd[0], qdd[0]]), np.stack([q[1], qd[1], qdd[1]])
-
