@@ -165,7 +165,7 @@ def _predict_steps(task: JogTask, progress: ProgressFn | None, sample_rate_hz: f
                                       message="left step: " + left_solution.summary.message)
         return Prediction(task=task, summary=summary, plan=plan)
     start, end = end_states(left.basis, left.control_points(left_solution.x))
-    _, right_plan, right = _problem_for(task, StepBoundary("right", start, end))
+    _, _, right = _problem_for(task, StepBoundary("right", start[0], end[0]))
     remaining = max(task.solver.max_time_s - (time.perf_counter() - started), 1e-3)
     right_solution = _solve(right, progress, remaining, cache)
     ls, rs = left_solution.summary, right_solution.summary

@@ -84,6 +84,22 @@ def curved_problem():
 
 
 @pytest.fixture(scope="module")
+def left_step_problem():
+    """A small left step of the one-step formulation (thesis ch. 3): its f3 symmetry objective couples each DOF's
+    end control points with its mirror's (formulation/step.py)."""
+    import dataclasses
+
+    from jog_msgs_py.task import load_task, thesis_task_path
+    from jog_prediction import pipeline
+    from jog_prediction.formulation.step import StepBoundary
+
+    task = load_task(thesis_task_path())
+    task = dataclasses.replace(task, formulation="step",
+                               solver=dataclasses.replace(task.solver, control_points=9, nodes=5))
+    return pipeline._problem_for(task, StepBoundary("left"))[2]
+
+
+@pytest.fixture(scope="module")
 def mean_free_problem(small_problem):
     """The small problem with the pelvis height tracked about its mean (its shape, not its level)."""
     import dataclasses
@@ -126,7 +142,7 @@ def dataclasses_replace_weights(problem, extra):
         problem.settings, tracking_dof_weights=tuple(weights.items()), tracking_mean_free_dofs=()))
 
 
-@pytest.mark.parametrize("variant", ["small_problem", "mean_free_problem", "curved_problem"])
+@pytest.mark.parametrize("variant", ["small_problem", "mean_free_problem", "curved_problem", "left_step_problem"])
 def test_hand_assembled_derivatives_equal_casadi_ad(variant, request):
     small_problem = _with_effort_hessian(request.getfixturevalue(variant), "exact")
     nlp = StrideNLP(small_problem)
@@ -134,7 +150,7 @@ def test_hand_assembled_derivatives_equal_casadi_ad(variant, request):
     rng = np.random.default_rng(1)
     x = nlp.lift(small_problem.x0)
     x = x + 0.01 * rng.normal(size=x.size) * np.maximum(1.0, np.abs(x))
-    p = np.array([0.5, 0.5, 0.0])
+    p = np.array([0.4, 0.4, 0.2])  # w3: the left step's symmetry term (a stride has none)
     lam_g = rng.normal(size=nlp.ng)
     lam_f = 0.7
     ref = ca.Function("ref", [X, w], [f, ca.gradient(f, X), g, ca.jacobian(g, X),

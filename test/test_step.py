@@ -6,7 +6,6 @@ from __future__ import annotations
 import dataclasses
 import sys
 
-import casadi as ca
 import numpy as np
 import pytest
 
@@ -94,7 +93,7 @@ def small_steps():
     task = dataclasses.replace(task, solver=dataclasses.replace(task.solver, control_points=9, nodes=5))
     _, _, left = pipeline._problem_for(task, StepBoundary("left"))
     start, end = end_states(left.basis, left.control_points(left.x0))
-    _, _, right = pipeline._problem_for(task, StepBoundary("right", start, end))
+    _, _, right = pipeline._problem_for(task, StepBoundary("right", start[0], end[0]))
     return left, right
 
 
@@ -125,7 +124,7 @@ def test_the_right_steps_rows_pin_its_ends_to_the_left_step():
     rng = np.random.default_rng(5)
     start, end = rng.normal(size=(3, NDOF)), rng.normal(size=(3, NDOF))
     settings = FormulationSettings.load()
-    A, lb, ub = boundary_rows(basis, 0.0, StepBoundary("right", start, end), settings)
+    A, lb, ub = boundary_rows(basis, 0.0, StepBoundary("right", start[0], end[0]), settings)
     assert A.shape[0] == 2 * NDOF - 1  # q at 0 (55) and at T but GT1 (54)
     assert np.all(lb[:NDOF] == ub[:NDOF]) and np.allclose(lb[:NDOF], end[0])  # the start: exact
     tol = settings.step_end_tolerance
@@ -147,31 +146,17 @@ def test_a_steps_ends_hold_the_loaded_points_closer_than_its_stance(small_steps)
     assert np.allclose(width[:, middle][finite[:, middle]], 2 * left.settings.contact_position_band_m)
 
 
-def test_the_symmetry_term_derivatives_equal_casadi_ad(small_steps):
-    """f3 (eq. 3.4) in the hand-assembled gradient and Hessian, against CasADi's AD of the whole NLP."""
+def test_w3_weighs_the_symmetry_term_alone(small_steps):
+    """f = w1 f1 + w2 f2 + w3 f3: the third weight adds w3 times f3 (eq. 3.5) and nothing else. (Its gradient and
+    Hessian against CasADi's AD: test_formulation.py, the left_step variant.)"""
     left, _ = small_steps
-    left = dataclasses.replace(left, settings=dataclasses.replace(left.settings, effort_hessian="exact"))
     nlp = StrideNLP(left)
-    X, w, f, g = nlp.expressions()
-    rng = np.random.default_rng(7)
-    x = nlp.lift(left.x0)
-    x = x + 0.01 * rng.normal(size=x.size) * np.maximum(1.0, np.abs(x))
-    p = np.array([0.4, 0.4, 0.2])
-    lam_g = rng.normal(size=nlp.ng)
-    ref = ca.Function("ref", [X, w], [f, ca.gradient(f, X), ca.triu(ca.hessian(0.7 * f + ca.dot(ca.DM(lam_g), g),
-                                                                              X)[0])])
-    f_ref, gf_ref, H_ref = (np.array(ca.densify(v)) for v in ref(x, p))
-    grad_f, _, hess_lag = nlp.casadi_functions()
-    fv, gf = grad_f(x, p)
-    H = np.array(ca.densify(hess_lag(x, p, 0.7, lam_g)))
-    assert float(fv) == pytest.approx(float(f_ref.ravel()[0]), rel=1e-12)
-    assert np.max(np.abs(np.array(gf).ravel() - gf_ref.ravel())) <= 1e-9 * np.max(np.abs(gf_ref))
-    assert np.max(np.abs(H - H_ref)) <= 1e-9 * np.max(np.abs(H_ref))
-    Hpat = np.array(ca.DM(nlp.hess_sp, 1.0).full()) != 0
-    assert not np.any((H_ref != 0) & ~Hpat)
-    # and w3 is the symmetry's alone: without it f3 drops out
-    f0 = float(grad_f(x, np.array([0.4, 0.4, 0.0]))[0])
-    assert float(fv) - f0 == pytest.approx(0.2 * nlp.symmetry_term(x), rel=1e-9)
+    x = nlp.lift(left.x0) + 0.01
+    grad_f = nlp.casadi_functions()[0]
+    f_with = float(grad_f(x, np.array([0.4, 0.4, 0.2]))[0])
+    f_without = float(grad_f(x, np.array([0.4, 0.4, 0.0]))[0])
+    assert nlp.symmetry_term(x) > 0.0
+    assert f_with - f_without == pytest.approx(0.2 * nlp.symmetry_term(x), rel=1e-9)
 
 
 def test_join_steps_puts_the_right_step_after_the_left_without_repeating_the_junction():

@@ -25,6 +25,7 @@ vector (each DOF's n control points contiguous, as ``StrideProblem.control_point
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -46,28 +47,28 @@ def symmetry_dofs() -> tuple[int, ...]:
 
 @dataclass(frozen=True)
 class StepBoundary:
-    """Which step a problem is and, for the right step, the left step's end states it is joined to.
+    """Which step a problem is and, for the right step, the left step's end postures it is joined to.
 
-    ``left_start`` and ``left_end``: (3, 55) arrays of q, q', q'' of the solved left step at t = 0 and t = T.
+    ``left_start_q`` and ``left_end_q``: (55,) q of the solved left step at t = 0 and t = T.
     """
 
     step: str  # "left" | "right"
-    left_start: np.ndarray | None = None
-    left_end: np.ndarray | None = None
+    left_start_q: np.ndarray | None = None
+    left_end_q: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         if self.step not in ("left", "right"):
             raise ValueError(f"step must be 'left' or 'right', got {self.step!r}")
         if self.step == "right":
-            for name in ("left_start", "left_end"):
+            for name in ("left_start_q", "left_end_q"):
                 value = getattr(self, name)
-                if value is None or np.shape(value) != (3, NDOF):
-                    raise ValueError(f"the right step needs {name} as a (3, {NDOF}) array of q, q', q''")
+                if value is None or np.shape(value) != (NDOF,):
+                    raise ValueError(f"the right step needs {name}, the left step's ({NDOF},) posture")
 
     def key(self) -> bytes:
         """The numbers that make two boundaries equal (for the solution cache's key)."""
         parts = [self.step.encode()]
-        for arr in (self.left_start, self.left_end):
+        for arr in (self.left_start_q, self.left_end_q):
             if arr is not None:
                 parts.append(np.ascontiguousarray(arr, dtype=float).tobytes())
         return b"\0".join(parts)
@@ -128,27 +129,21 @@ def right_step_rows(basis: BSplineBasis, heading_rad: float, boundary: StepBound
     (rad or m) of the left step's start; the start is exact (it is the same instant as the left step's end)."""
     n = basis.n_ctrl
     i1, i2 = DOF_INDEX["GT1"], DOF_INDEX["GT2"]
+    e0, eT = _end_values(basis, 0)
+    start = np.zeros((NDOF, NDOF, n))
+    start[np.arange(NDOF), np.arange(NDOF)] = e0
+    end = np.zeros((NDOF, NDOF, n))
+    end[np.arange(NDOF), np.arange(NDOF)] = eT
+    target = np.array(boundary.left_start_q, dtype=float)
+    # the lateral offset d = -sin h GT1 + cos h GT2 in GT2's row; GT1's row dropped
     sh, ch = math.sin(heading_rad), math.cos(heading_rad)
-    rows, lb, ub = [], [], []
-    for order in range(1):
-        e0, eT = _end_values(basis, order)
-        for e, target in ((e0, boundary.left_end[order]), (eT, boundary.left_start[order])):
-            at_end = e is eT
-            for i in range(NDOF):
-                a = np.zeros((NDOF, n))
-                if order == 0 and at_end and i == i1:
-                    continue
-                if order == 0 and at_end and i == i2:  # the lateral offset d = -sin h GT1 + cos h GT2
-                    a[i1], a[i2] = -sh * e, ch * e
-                    value = -sh * target[i1] + ch * target[i2]
-                else:
-                    a[i] = e
-                    value = float(target[i])
-                slack = end_tolerance if at_end else 0.0
-                rows.append(a.reshape(-1))
-                lb.append(value - slack)
-                ub.append(value + slack)
-    return np.array(rows), np.array(lb), np.array(ub)
+    end[i2, i1], end[i2, i2] = -sh * eT, ch * eT
+    target[i2] = -sh * target[i1] + ch * target[i2]
+    keep = np.arange(NDOF) != i1
+    A = np.vstack([start.reshape(NDOF, -1), end.reshape(NDOF, -1)[keep]])
+    mid = np.concatenate([boundary.left_end_q, target[keep]])
+    slack = np.concatenate([np.zeros(NDOF), np.full(NDOF - 1, float(end_tolerance))])
+    return A, mid - slack, mid + slack
 
 
 def boundary_rows(basis: BSplineBasis, heading_rad: float, boundary: StepBoundary,
@@ -184,8 +179,6 @@ def per_step(count_per_stride: int, spans: bool = False) -> int:
 def step_settings(settings: FormulationSettings, step: str) -> FormulationSettings:
     """The settings of one step: its control points and nodes at the stride's spacing (``per_step``) and its
     own stages (config/solver.yaml ``step``), named after the step so that progress says which is running."""
-    import dataclasses
-
     stages = settings.step_left_stages if step == "left" else settings.step_right_stages
     if not stages:
         raise ValueError(f"config/solver.yaml: step.{step}_stages lists no stages")
@@ -198,7 +191,7 @@ def step_settings(settings: FormulationSettings, step: str) -> FormulationSettin
 
 
 def end_states(basis: BSplineBasis, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(3, 55) q, q', q'' at t = 0 and at t = T of control points P (n, 55): a solved left step's ends, which
-    the right step is joined to."""
+    """(3, 55) q, q', q'' at t = 0 and at t = T of control points P (n, 55): a solved step's ends (the right step
+    is joined to the left step's postures; the velocities measure the jump where they meet)."""
     q, qd, qdd = basis.evaluate(P, np.array([0.0, basis.duration_s]))
     return np.stack([q[0], qd[0], qdd[0]]), np.stack([q[1], qd[1], qdd[1]])

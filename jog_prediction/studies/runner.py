@@ -293,12 +293,6 @@ class StudyResult:
             and self.figure_error is None
 
 
-def _periodicity(study: Study, case: Case) -> str:
-    """What the audit expects of the motion's ends: a stride returns to its start. So does a case of the one-step
-    formulation, whose bag holds its two steps joined into one stride (pipeline._predict_steps)."""
-    return "stride"
-
-
 def _one_line(text: object) -> str:
     return " ".join(str(text).split())
 
@@ -317,7 +311,8 @@ def analyse(study: Study, runs: Sequence[CaseRun], out_dir: Path, echo: Echo
             continue
         try:
             rec = read_motion(r.bag)
-            report = audit_motion(rec, periodicity=_periodicity(study, r.case))
+            # a stride returns to its start; so does a one-step case's bag, its two steps joined into one stride
+            report = audit_motion(rec, periodicity="stride")
             audits[r.case.name] = AuditOutcome(bool(report.passed), tuple(report.failed))
             metrics[r.case.name] = motion_metrics(rec)
         except Exception as exc:  # an unreadable bag or a URDF that does not fit: not a consistent result
