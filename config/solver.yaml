@@ -124,19 +124,21 @@ stages:
 # follow from the task's (counted per stride): the same knot spacing, (n + 3) / 2 control points (the thesis's
 # 9 per stride are its 6 per step) and half the nodes; a stage's `nodes` here is per stride as well.
 step:
+  # The last stages run on 101 nodes per stride (51 per step, 7 ms apart): on 51 (14 ms) the right ankle's
+  # eversion torque peaked between nodes at 1.13x and 1.19x its effort (docs/formulation.md).
   left_stages:
     # sec. 3.1.4: tracking alone (w1 = 1, w2 = w3 = 0) for the kinematic solution, then w1 = w2 = 0.4 and
     # w3 = 0.2 (position symmetry, eq. 3.5); the ground stage in between as in the stride's stages above
     - {name: kinematic, tracking: 1.0, effort: 0.0, constraints: kinematic}
     - {name: ground, tracking: 0.4, effort: 0.4, symmetry: 0.2,
        constraints: "contact_height,contact_velocity,contact_position,contact_roll,unilateral,friction,zmp,flight_wrench"}
-    - {name: tracking+effort+symmetry, tracking: 0.4, effort: 0.4, symmetry: 0.2, constraints: all, nodes: 51}
+    - {name: tracking+effort+symmetry, tracking: 0.4, effort: 0.4, symmetry: 0.2, constraints: all, nodes: 101}
   right_stages:
     # sec. 3.1.6: tracking alone, then w1 = w2 = 0.5
     - {name: kinematic, tracking: 1.0, effort: 0.0, constraints: kinematic}
     - {name: ground, tracking: 0.5, effort: 0.5,
        constraints: "contact_height,contact_velocity,contact_position,contact_roll,unilateral,friction,zmp,flight_wrench"}
-    - {name: tracking+effort, tracking: 0.5, effort: 0.5, constraints: all, nodes: 51}
+    - {name: tracking+effort, tracking: 0.5, effort: 0.5, constraints: all, nodes: 101}
   # eq. 3.9 writes the left step's acceleration symmetry as an equality: 0. (The right step's accelerations at
   # the junctions are free, as in eq. 3.16: formulation/step.py says why.)
   acceleration_epsilon: 0.0
@@ -157,6 +159,10 @@ step:
   # went 5.29 cm off its foot's contact points (audit limit 5 cm) at t = 0.274 s, in single support, where the
   # support rectangle's corners lie 5.05 cm from them (as the ccw stride's did).
   zmp_lateral_inset_m: 0.005
+  # formulation.torque_margin in both steps: the right ankle's eversion torque swings from +0.4 to -1.1 of its
+  # effort in 25 ms after the right strike, and with 3 % its peak between two nodes was 1.13x (14 ms nodes) and
+  # 1.03x (7 ms nodes, the last stages' 101 per stride below) of the effort.
+  torque_margin: 0.05
 
 ipopt:
   tol: 1.0e-4                  # thesis used 1e-3 optimality and feasibility tolerances (SNOPT); tighter here

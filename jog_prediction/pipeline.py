@@ -20,7 +20,7 @@ from jog_msgs_py.task import JogTask
 
 from .analysis.audit import AuditReport, audit_motion
 from .formulation.settings import FormulationSettings
-from .formulation.step import StepBoundary, end_states, step_settings, symmetry_dofs
+from .formulation.step import StepBoundary, end_states, mirror_posture, step_settings, symmetry_dofs
 from .formulation.stride import StrideProblem, build_stride_problem, plan_reference
 from .gait.feet import FootLayout
 from .gait.plan import GaitPlan, make_gait_plan
@@ -64,8 +64,10 @@ def _human_model(subject: Subject, loads: Loads) -> HumanModel:
     return build_human_model(subject, loads)
 
 
-def _problem_for(task: JogTask, boundary: StepBoundary | None = None) -> tuple[HumanModel, GaitPlan, StrideProblem]:
-    """The task's stride problem, or (formulation "step") the problem of the step ``boundary`` names."""
+def _problem_for(task: JogTask, boundary: StepBoundary | None = None,
+                 initial_motion=None) -> tuple[HumanModel, GaitPlan, StrideProblem]:
+    """The task's stride problem, or (formulation "step") the problem of the step ``boundary`` names;
+    ``initial_motion``: what its initial guess fits (build_stride_problem)."""
     human = _human_model(Subject(task.subject.stature_m, task.subject.mass_kg, task.subject.sex),
                          Loads(backpack_kg=task.loads.backpack_kg, left_hand_kg=task.loads.left_hand_kg))
     if (task.formulation == "step") != (boundary is not None):
@@ -82,7 +84,7 @@ def _problem_for(task: JogTask, boundary: StepBoundary | None = None) -> tuple[H
     if boundary is not None:
         settings = step_settings(settings, boundary.step)
     problem = build_stride_problem(human, plan, plan_reference(reference, plan, settings), reference.tracked, settings,
-                                   boundary)
+                                   boundary, initial_motion)
     return human, plan, problem
 
 
@@ -165,7 +167,9 @@ def _predict_steps(task: JogTask, progress: ProgressFn | None, sample_rate_hz: f
                                       message="left step: " + left_solution.summary.message)
         return Prediction(task=task, summary=summary, plan=plan)
     start, end = end_states(left.basis, left.control_points(left_solution.x))
-    _, _, right = _problem_for(task, StepBoundary("right", start[0], end[0]))
+    P_left = left.control_points(left_solution.x)
+    _, _, right = _problem_for(task, StepBoundary("right", start[0], end[0]), lambda t: mirror_posture(
+        left.basis.evaluate(P_left, t)[0], plan.heading_rad, plan.step_length_m))
     remaining = max(task.solver.max_time_s - (time.perf_counter() - started), 1e-3)
     right_solution = _solve(right, progress, remaining, cache)
     ls, rs = left_solution.summary, right_solution.summary

@@ -1,16 +1,20 @@
 """The one-step formulation (thesis ch. 3): the right step's plan, the boundary rows and the symmetry objective
-on small problems. A real solve of the straight step does not pass the audit yet (docs/formulation.md, "The
-one-step formulation"): `bench/solve_step.py` runs one."""
+on small problems, and one real solve of the straight step task, checked from its bag with pinocchio."""
 from __future__ import annotations
 
 import dataclasses
+import json
+import subprocess
 import sys
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from jog_msgs_py.task import load_task, thesis_task_path
 from jog_prediction import pipeline
+from jog_prediction.analysis.audit import audit_motion, dof_permutation, load_urdf_model
+from jog_prediction.bag import read_motion
 from jog_prediction.formulation.bspline import BSplineBasis
 from jog_prediction.formulation.settings import FormulationSettings
 from jog_prediction.formulation.step import (StepBoundary, boundary_rows, constrained_fit, end_states, mirror_rows,
@@ -183,3 +187,99 @@ def test_the_step_formulation_on_a_curve_fails_with_a_reason():
     result = pipeline.predict(_step_task(path="ccw"), cache=False)
     assert not result.success
     assert "path 'ccw'" in result.summary.message and "formulation 'stride'" in result.summary.message
+
+
+@pytest.mark.parametrize("heading", [0.0, 0.4])
+def test_mirror_posture_puts_each_foot_where_the_other_was_reflected_and_moved_on(heading):
+    """The right step's initial guess: the left step mirrored about the path's line and moved one step on. With
+    pinocchio's forward kinematics, the mirrored posture's right foot points are the left foot's reflected about
+    the line and moved by the step, and mirroring back restores the posture."""
+    from jog_prediction.formulation.step import mirror_posture
+    from jog_prediction.model import build_human_model
+    from jog_prediction.reference import load_reference_stride
+
+    human = build_human_model()
+    model, data = human.model, human.model.createData()
+    q = np.nan_to_num(load_reference_stride(human).at_time(np.array([0.1]), 0.7, 2.0)[0])
+    q = np.clip(q, model.lowerPositionLimit, model.upperPositionLimit)
+    q[DOF_INDEX["GR1"]] += heading
+    L = 0.7
+    qm = mirror_posture(q, heading, L)
+    np.testing.assert_allclose(mirror_posture(qm, heading, -L), q, atol=1e-12)
+    e = np.array([np.cos(heading), np.sin(heading)])
+    n = np.array([-e[1], e[0]])
+
+    def points(x, side):
+        pin.framesForwardKinematics(model, data, x)
+        return np.array([data.oMf[model.getFrameId(f"{side}_{p}")].translation for p in ("heel", "midfoot", "toe")])
+
+    left, right = points(q, "l"), points(qm, "r")
+    xy = left[:, :2]
+    expected = xy - 2.0 * np.outer(xy @ n, n) + L * e  # reflected about the line through 0 along e, moved on
+    np.testing.assert_allclose(right[:, :2], expected, atol=1e-9)
+    np.testing.assert_allclose(right[:, 2], left[:, 2], atol=1e-9)
+
+
+# ---- one real solve ---------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def step_solved(tmp_path_factory):
+    """(the JSON summary, the recorded motion) of `jog-predict solve` of the thesis task with formulation step."""
+    out = tmp_path_factory.mktemp("step")
+    proc = subprocess.run([str(BIN / "jog-predict"), "solve", str(thesis_task_path()), "--set", "formulation=step",
+                           "--set", "id=straight_step", "--out", str(out)],
+                          capture_output=True, text=True, timeout=3600, cwd=out)
+    lines = proc.stdout.strip().splitlines()
+    assert lines, f"jog-predict printed nothing; stderr tail:\n{proc.stderr[-3000:]}"
+    summary = json.loads(lines[-1])
+    assert proc.returncode == 0 and summary["success"], (
+        f"the step task did not solve: {summary.get('message')}\nstderr tail:\n{proc.stderr[-3000:]}")
+    return summary, read_motion(out / "straight_step")
+
+
+def test_the_step_solve_runs_both_steps_stages_and_joins_them_into_one_stride(step_solved):
+    summary, rec = step_solved
+    names = [s["name"] for s in summary["stages"]]
+    assert names[:3] == ["left step kinematic", "left step ground", "left step tracking+effort+symmetry"]
+    assert names[3:] == ["right step kinematic", "right step ground", "right step tracking+effort"]
+    assert all(s["success"] for s in summary["stages"])
+    plan = make_gait_plan()
+    assert rec.time_s[-1] == pytest.approx(plan.stride_time_s, abs=1e-9)  # one stride: two steps
+    assert summary["extra"]["steps_to_marker"] % 2 == 1  # thesis sec. 3.1.1: an odd number of steps
+    assert summary["objective_terms"]["symmetry"] >= 0.0
+
+
+def test_the_joined_stride_passes_the_audit_and_its_torques_are_inverse_dynamics(step_solved):
+    _, rec = step_solved
+    report = audit_motion(rec, periodicity="stride")
+    assert report.passed, report.failure_reason()
+    # the key one again, in a few lines: the published torques are RNEA with the published foot wrenches
+    model = load_urdf_model(rec.urdf)
+    data = model.createData()
+    perm = dof_permutation(model, rec.dof_names)
+    Q, V, A, TAU = (np.asarray(x)[:, perm] for x in (rec.q, rec.qd, rec.qdd, rec.tau))
+    worst = 0.0
+    for k in range(0, len(rec.time_s), 7):
+        pin.forwardKinematics(model, data, Q[k], V[k])
+        pin.updateFramePlacements(model, data)
+        fext = pin.StdVec_Force()
+        for _ in range(model.njoints):
+            fext.append(pin.Force.Zero())
+        for frame, W in (("l_sole", rec.grf_left[k]), ("r_sole", rec.grf_right[k])):
+            j = model.frames[model.getFrameId(frame)].parentJoint
+            fext[j] = fext[j] + data.oMi[j].actInv(pin.Force(np.asarray(W[:3]), np.asarray(W[3:])))
+        tau = pin.rnea(model, data, Q[k], V[k], A[k], fext)
+        worst = max(worst, float(np.max(np.abs(tau[6:] - TAU[k, 6:]))))
+    assert worst < 0.01 * float(np.max(np.abs(TAU[:, 6:])))
+
+
+def test_the_steps_meet_in_position_and_the_stride_returns_to_its_start(step_solved):
+    summary, rec = step_solved
+    q = np.asarray(rec.q)
+    mid = int(np.argmin(np.abs(rec.time_s - 0.5 * rec.time_s[-1])))
+    # no jump in position across the junction sample (eq. 3.16), though the velocities may change there
+    step = np.abs(np.diff(q, axis=0))
+    assert np.max(step[mid - 1:mid + 1]) < 3 * np.max(np.median(step, axis=0)) + 1e-3
+    gt1 = DOF_INDEX["GT1"]
+    keep = np.arange(NDOF) != gt1
+    assert np.max(np.abs(q[-1, keep] - q[0, keep])) < 1e-3
+    assert summary["extra"]["junction_velocity_jump"]["largest_rad_s"] >= 0.0

@@ -73,6 +73,7 @@ class FormulationSettings:
     step_end_tolerance: float = 0.0  # the right step's end posture within this of the left step's start
     step_strength_effort_cap: bool = True  # strength_effort_cap in both steps' problems
     step_zmp_lateral_inset_m: float = 0.005  # zmp_lateral_inset_m in both steps' problems
+    step_torque_margin: float = 0.05  # torque_margin in both steps' problems
     ipopt: tuple[tuple[str, Any], ...] = ()
     ipopt_warm_start: tuple[tuple[str, Any], ...] = ()  # extra IPOPT options of the stages after the first
     max_wall_time_s: float = 300.0
@@ -100,7 +101,8 @@ class FormulationSettings:
         stages = stage_list(cfg.get("stages", []))
         step = dict(cfg.get("step", {}) or {})
         unknown_step = set(step) - {"left_stages", "right_stages", "acceleration_epsilon", "junction_position_band_m",
-                                      "end_tolerance", "strength_effort_cap", "zmp_lateral_inset_m"}
+                                      "end_tolerance", "strength_effort_cap", "zmp_lateral_inset_m",
+                                      "torque_margin"}
         if unknown_step:
             raise ValueError(f"config/solver.yaml: unknown step settings {sorted(unknown_step)}")
         known = {f.name for f in dataclasses.fields(cls)}
@@ -159,7 +161,8 @@ class FormulationSettings:
                       step_junction_position_band_m=float(step.get("junction_position_band_m", 0.001)),
                       step_end_tolerance=float(step.get("end_tolerance", 0.0)),
                       step_strength_effort_cap=bool(step.get("strength_effort_cap", True)),
-                      step_zmp_lateral_inset_m=float(step.get("zmp_lateral_inset_m", 0.005)))
+                      step_zmp_lateral_inset_m=float(step.get("zmp_lateral_inset_m", 0.005)),
+                      step_torque_margin=float(step.get("torque_margin", 0.05)))
         settings = cls(**kwargs)
         if overrides:
             settings = dataclasses.replace(settings, **dict(overrides))

@@ -187,7 +187,8 @@ def step_settings(settings: FormulationSettings, step: str) -> FormulationSettin
     return dataclasses.replace(settings, control_points=per_step(settings.control_points, spans=True),
                                nodes=per_step(settings.nodes), stages=stages,
                                strength_effort_cap=settings.step_strength_effort_cap or settings.strength_effort_cap,
-                               zmp_lateral_inset_m=max(settings.step_zmp_lateral_inset_m, settings.zmp_lateral_inset_m))
+                               zmp_lateral_inset_m=max(settings.step_zmp_lateral_inset_m, settings.zmp_lateral_inset_m),
+                               torque_margin=max(settings.step_torque_margin, settings.torque_margin))
 
 
 def end_states(basis: BSplineBasis, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -195,3 +196,19 @@ def end_states(basis: BSplineBasis, P: np.ndarray) -> tuple[np.ndarray, np.ndarr
     is joined to the left step's postures; the velocities measure the jump where they meet)."""
     q, qd, qdd = basis.evaluate(P, np.array([0.0, basis.duration_s]))
     return np.stack([q[0], qd[0], qdd[0]]), np.stack([q[1], qd[1], qdd[1]])
+
+
+def mirror_posture(q: np.ndarray, heading_rad: float, shift_m: float) -> np.ndarray:
+    """q (..., 55) mirrored left <-> right about the path's line (Table 3.1, the module docstring) and moved
+    ``shift_m`` along it: the left step's motion mirrored and moved one step on is where the right step would be
+    if the task were symmetric, its initial guess (from the reference instead, the right step's kinematic and
+    ground stages took 295 and 543 iterations against the left step's 46 and 205)."""
+    q = np.asarray(q, dtype=float)
+    out = q @ mirror_matrix().T
+    i1, i2, iy = DOF_INDEX["GT1"], DOF_INDEX["GT2"], DOF_INDEX["GR1"]
+    c, s = math.cos(2.0 * heading_rad), math.sin(2.0 * heading_rad)
+    x, y = q[..., i1], q[..., i2]
+    out[..., i1] = c * x + s * y + shift_m * math.cos(heading_rad)
+    out[..., i2] = s * x - c * y + shift_m * math.sin(heading_rad)
+    out[..., iy] = 2.0 * heading_rad - q[..., iy]
+    return out

@@ -660,10 +660,11 @@ def with_nodes(problem: StrideProblem, nodes: int) -> StrideProblem:
 
 def build_stride_problem(human: HumanModel, plan: GaitPlan, reference: ReferenceFn, tracked: Sequence[bool],
                          settings: FormulationSettings | None = None,
-                         boundary: StepBoundary | None = None) -> StrideProblem:
+                         boundary: StepBoundary | None = None,
+                         initial_motion: ReferenceFn | None = None) -> StrideProblem:
     """The NLP pieces for one stride, or one step of the one-step formulation (``plan.formulation == "step"``,
     with its ``boundary``: formulation/step.py); ``reference(t)`` gives the (n, 55) tracking reference at
-    times t."""
+    times t. ``initial_motion(t)``: what the initial guess fits (default: the reference)."""
     if (plan.formulation == "step") != (boundary is not None):
         raise ValueError("a step (plan.formulation 'step') needs its StepBoundary, and a stride has none")
     if boundary is not None and plan.turn != 0:
@@ -688,15 +689,16 @@ def build_stride_problem(human: HumanModel, plan: GaitPlan, reference: Reference
     ref_track = np.asarray(reference(quad.times_s), dtype=float)
     # initial guess: the reference fitted by the spline with the stride's continuity, clipped into the limits
     t_fit = np.linspace(0.0, T, 8 * n)
+    y_fit = np.asarray((initial_motion or reference)(t_fit), dtype=float)
     if boundary is None:
-        P0 = periodic_fit(basis, t_fit, np.asarray(reference(t_fit), dtype=float), stride_turn(plan))
+        P0 = periodic_fit(basis, t_fit, y_fit, stride_turn(plan))
     else:  # the step's rows as equalities (the left step's f3 too: its start is a symmetric one)
         A, lb, ub = boundary_rows(basis, plan.heading_rad, boundary, settings)
         rhs = 0.5 * (lb + ub)
         if boundary.step == "left":
             Af, bf = symmetry_objective(basis, plan.heading_rad)
             A, rhs = np.vstack([A, Af]), np.concatenate([rhs, bf])
-        P0 = constrained_fit(basis, t_fit, np.asarray(reference(t_fit), dtype=float), A, rhs)
+        P0 = constrained_fit(basis, t_fit, y_fit, A, rhs)
     x0 = np.clip(P0.T.reshape(-1), lbx, ubx)
     return StrideProblem(
         human=human, plan=plan, settings=settings, basis=basis, groups=groups, sample_function=sample_fn,
