@@ -152,17 +152,19 @@ step:
   # Eq. 3.16's q_right(T) = q_left(0), within this (rad or m): the joined stride's periodicity, which the audit
   # checks to 1e-3. Exact, the right step's kinematic stage ended 4 % over the contact speed band mid-stance.
   end_tolerance: 0.0009
-  # formulation.strength_effort_cap in both steps: without it the straight step's upper spine rotation reached
-  # 51.4 N*m against its 45 N*m URDF effort (1.14x, the audit's effort_limits), as the ccw stride's did.
-  strength_effort_cap: true
-  # formulation.zmp_lateral_inset_m in both steps: with the cap alone the joined stride's left centre of pressure
-  # went 5.29 cm off its foot's contact points (audit limit 5 cm) at t = 0.274 s, in single support, where the
-  # support rectangle's corners lie 5.05 cm from them (as the ccw stride's did).
-  zmp_lateral_inset_m: 0.005
-  # formulation.torque_margin in both steps: the right ankle's eversion torque swings from +0.4 to -1.1 of its
-  # effort in 25 ms after the right strike, and with 3 % its peak between two nodes was 1.13x (14 ms nodes) and
-  # 1.03x (7 ms nodes, the last stages' 101 per stride below) of the effort.
-  torque_margin: 0.05
+  # formulation settings that both steps' problems use instead of the stride's values above:
+  formulation:
+    # without the cap the straight step's upper spine rotation reached 51.4 N*m against its 45 N*m URDF effort
+    # (1.14x, the audit's effort_limits), as the ccw stride's did
+    strength_effort_cap: true
+    # with the cap alone the joined stride's left centre of pressure went 5.29 cm off its foot's contact points
+    # (audit limit 5 cm) at t = 0.274 s, in single support, where the support rectangle's corners lie 5.05 cm
+    # from them (as the ccw stride's did)
+    zmp_lateral_inset_m: 0.005
+    # the right ankle's eversion torque swings from +0.4 to -1.1 of its effort in 25 ms after the right strike,
+    # and with 3 % its peak between two nodes was 1.13x (14 ms nodes) and 1.03x (7 ms nodes, the last stages'
+    # 101 per stride above) of the effort
+    torque_margin: 0.05
 
 ipopt:
   tol: 1.0e-4                  # thesis used 1e-3 optimality and feasibility tolerances (SNOPT); tighter here

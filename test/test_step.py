@@ -283,3 +283,17 @@ def test_the_steps_meet_in_position_and_the_stride_returns_to_its_start(step_sol
     keep = np.arange(NDOF) != gt1
     assert np.max(np.abs(q[-1, keep] - q[0, keep])) < 1e-3
     assert summary["extra"]["junction_velocity_jump"]["largest_rad_s"] >= 0.0
+
+
+def test_the_steps_formulation_settings_must_be_formulation_settings(tmp_path):
+    import yaml
+
+    from jog_prediction.resources import config_path
+
+    cfg = yaml.safe_load(open(config_path("solver.yaml")))
+    assert dict(FormulationSettings.load().step_formulation) == cfg["step"]["formulation"]
+    cfg["step"]["formulation"]["torque_margn"] = 0.05
+    path = tmp_path / "solver.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    with pytest.raises(ValueError, match="step.formulation: unknown formulation settings \\['torque_margn'\\]"):
+        FormulationSettings.load(str(path))

@@ -71,9 +71,8 @@ class FormulationSettings:
     step_acceleration_epsilon: float = 0.0
     step_junction_position_band_m: float = 0.001  # the contact position band at a step's ends
     step_end_tolerance: float = 0.0  # the right step's end posture within this of the left step's start
-    step_strength_effort_cap: bool = True  # strength_effort_cap in both steps' problems
-    step_zmp_lateral_inset_m: float = 0.005  # zmp_lateral_inset_m in both steps' problems
-    step_torque_margin: float = 0.05  # torque_margin in both steps' problems
+    # (name, value) of the formulation settings both steps use instead of the stride's (config step.formulation)
+    step_formulation: tuple[tuple[str, Any], ...] = ()
     ipopt: tuple[tuple[str, Any], ...] = ()
     ipopt_warm_start: tuple[tuple[str, Any], ...] = ()  # extra IPOPT options of the stages after the first
     max_wall_time_s: float = 300.0
@@ -101,11 +100,14 @@ class FormulationSettings:
         stages = stage_list(cfg.get("stages", []))
         step = dict(cfg.get("step", {}) or {})
         unknown_step = set(step) - {"left_stages", "right_stages", "acceleration_epsilon", "junction_position_band_m",
-                                      "end_tolerance", "strength_effort_cap", "zmp_lateral_inset_m",
-                                      "torque_margin"}
+                                      "end_tolerance", "formulation"}
         if unknown_step:
             raise ValueError(f"config/solver.yaml: unknown step settings {sorted(unknown_step)}")
+        step_form = dict(step.get("formulation", {}) or {})
         known = {f.name for f in dataclasses.fields(cls)}
+        bad = sorted(set(step_form) - known)
+        if bad:
+            raise ValueError(f"config/solver.yaml: step.formulation: unknown formulation settings {bad}")
         unknown = set(form) - known
         if unknown:
             raise ValueError(f"config/solver.yaml: unknown formulation settings {sorted(unknown)}")
@@ -160,9 +162,7 @@ class FormulationSettings:
                       step_acceleration_epsilon=float(step.get("acceleration_epsilon", 0.0)),
                       step_junction_position_band_m=float(step.get("junction_position_band_m", 0.001)),
                       step_end_tolerance=float(step.get("end_tolerance", 0.0)),
-                      step_strength_effort_cap=bool(step.get("strength_effort_cap", True)),
-                      step_zmp_lateral_inset_m=float(step.get("zmp_lateral_inset_m", 0.005)),
-                      step_torque_margin=float(step.get("torque_margin", 0.05)))
+                      step_formulation=tuple(sorted(step_form.items())))
         settings = cls(**kwargs)
         if overrides:
             settings = dataclasses.replace(settings, **dict(overrides))

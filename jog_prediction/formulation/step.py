@@ -185,10 +185,7 @@ def step_settings(settings: FormulationSettings, step: str) -> FormulationSettin
     stages = tuple(dataclasses.replace(st, name=f"{step} step {st.name}",
                                        nodes=None if st.nodes is None else per_step(st.nodes)) for st in stages)
     return dataclasses.replace(settings, control_points=per_step(settings.control_points, spans=True),
-                               nodes=per_step(settings.nodes), stages=stages,
-                               strength_effort_cap=settings.step_strength_effort_cap or settings.strength_effort_cap,
-                               zmp_lateral_inset_m=max(settings.step_zmp_lateral_inset_m, settings.zmp_lateral_inset_m),
-                               torque_margin=max(settings.step_torque_margin, settings.torque_margin))
+                               nodes=per_step(settings.nodes), stages=stages, **dict(settings.step_formulation))
 
 
 def end_states(basis: BSplineBasis, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
