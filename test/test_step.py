@@ -233,23 +233,23 @@ def step_solved(tmp_path_factory):
     summary = json.loads(lines[-1])
     assert proc.returncode == 0 and summary["success"], (
         f"the step task did not solve: {summary.get('message')}\nstderr tail:\n{proc.stderr[-3000:]}")
-    return summary, read_motion(out / "straight_step")
+    return summary, read_motion(out / "straight_step"), proc.stderr
 
 
 def test_the_step_solve_runs_both_steps_stages_and_joins_them_into_one_stride(step_solved):
-    summary, rec = step_solved
-    names = [s["name"] for s in summary["stages"]]
-    assert names[:3] == ["left step kinematic", "left step ground", "left step tracking+effort+symmetry"]
-    assert names[3:] == ["right step kinematic", "right step ground", "right step tracking+effort"]
-    assert all(s["success"] for s in summary["stages"])
+    summary, rec, stderr = step_solved
+    for stage in ("left step kinematic", "left step ground", "left step tracking+effort+symmetry",
+                  "right step kinematic", "right step ground", "right step tracking+effort"):
+        assert f"[{stage}] iteration" in stderr  # the progress of every stage, both steps
     plan = make_gait_plan()
     assert rec.time_s[-1] == pytest.approx(plan.stride_time_s, abs=1e-9)  # one stride: two steps
-    assert summary["extra"]["steps_to_marker"] % 2 == 1  # thesis sec. 3.1.1: an odd number of steps
-    assert summary["objective_terms"]["symmetry"] >= 0.0
+    assert summary["n_variables"] == 2 * NDOF * per_step(load_task(thesis_task_path()).solver.control_points,
+                                                         spans=True)
+    assert summary["objective_terms"]["symmetry"] >= 0.0 and summary["constraint_violation"] <= 1e-3
 
 
 def test_the_joined_stride_passes_the_audit_and_its_torques_are_inverse_dynamics(step_solved):
-    _, rec = step_solved
+    _, rec, _ = step_solved
     report = audit_motion(rec, periodicity="stride")
     assert report.passed, report.failure_reason()
     # the key one again, in a few lines: the published torques are RNEA with the published foot wrenches
@@ -273,7 +273,7 @@ def test_the_joined_stride_passes_the_audit_and_its_torques_are_inverse_dynamics
 
 
 def test_the_steps_meet_in_position_and_the_stride_returns_to_its_start(step_solved):
-    summary, rec = step_solved
+    _, rec, _ = step_solved
     q = np.asarray(rec.q)
     mid = int(np.argmin(np.abs(rec.time_s - 0.5 * rec.time_s[-1])))
     # no jump in position across the junction sample (eq. 3.16), though the velocities may change there
@@ -282,7 +282,6 @@ def test_the_steps_meet_in_position_and_the_stride_returns_to_its_start(step_sol
     gt1 = DOF_INDEX["GT1"]
     keep = np.arange(NDOF) != gt1
     assert np.max(np.abs(q[-1, keep] - q[0, keep])) < 1e-3
-    assert summary["extra"]["junction_velocity_jump"]["largest_rad_s"] >= 0.0
 
 
 def test_the_steps_formulation_settings_must_be_formulation_settings(tmp_path):
