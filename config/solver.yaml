@@ -166,6 +166,20 @@ step:
     # 101 per stride above) of the effort
     torque_margin: 0.05
 
+# The strides on a curve (cw, ccw; thesis ch. 5): formulation settings they use instead of the straight stride's
+# above (docs/formulation.md, "Curved paths"). Each was a failed ccw audit first.
+curved:
+  formulation:
+    # without the cap the ccw stride's upper spine rotation reached 52.7 N*m against its 45 N*m URDF effort
+    # (1.17x): turning the trunk by 54 deg per stride needs it just before the left strike
+    strength_effort_cap: true
+    # without it a ccw centre of pressure went 5.04 cm off its foot in single support, where the support
+    # rectangle's corners lie 5.05 cm from the contact points (audit limit 5 cm)
+    zmp_lateral_inset_m: 0.005
+    # with 3 % and 5 % the upper neck's bending and the upper spine's rotation peaked between nodes at 1.01x
+    # their effort; with 8 % the ccw stride passed the audit at 0.965 of it (session 9)
+    torque_margin: 0.08
+
 ipopt:
   tol: 1.0e-4                  # thesis used 1e-3 optimality and feasibility tolerances (SNOPT); tighter here
   constr_viol_tol: 1.0e-4

@@ -83,6 +83,8 @@ def _problem_for(task: JogTask, boundary: StepBoundary | None = None,
     settings = dataclasses.replace(settings, ipopt=tuple(sorted(ipopt.items())), max_wall_time_s=task.solver.max_time_s)
     if boundary is not None:
         settings = step_settings(settings, boundary.step)
+    elif task.path != "straight":
+        settings = settings.on_curve()
     problem = build_stride_problem(human, plan, plan_reference(reference, plan, settings), reference.tracked, settings,
                                    boundary, initial_motion)
     return human, plan, problem

@@ -93,3 +93,22 @@ def test_stance_fraction_counts_flight(motions):
     met = motion_metrics(dataclasses.replace(m, grf_left=gl))
     assert met["grf"]["left"]["stance_fraction"] == pytest.approx(0.5, abs=0.03)
     assert met["grf"]["right"]["stance_fraction"] == 1.0
+
+
+def test_the_grf_toward_the_turn_centre_is_measured_from_each_foot(motions):
+    """Synthetic feet at y = +-0.09 m pushed sideways by -+0.05 BW (toward each other): with the turn centre far
+    to the right (a cw curve) the left foot's force points toward it and the right foot's away."""
+    from jog_prediction.motion import StrideTurn
+
+    m = motions[0]
+    assert "toward_turn_centre" not in motion_metrics(m)  # a straight stride
+    met = motion_metrics(dataclasses.replace(m, stride_turn=StrideTurn(-0.9, (0.05, -1.5))))["toward_turn_centre"]
+    assert met["left"]["mean_bw"] == pytest.approx(0.05, abs=1e-9)
+    assert met["left"]["fraction_toward"] == 1.0
+    assert met["right"]["mean_bw"] == pytest.approx(-0.05, abs=1e-9)
+    assert met["right"]["fraction_toward"] == 0.0
+    assert met["total_mean_bw"] == pytest.approx(0.0, abs=1e-9)
+    # seen from ahead (centre at x = +100 m) the feet's fore-aft force is what points to it: 0.2 BW sin(2 ph)
+    ahead = motion_metrics(dataclasses.replace(m, stride_turn=StrideTurn(0.9, (100.0, 0.0))))["toward_turn_centre"]
+    assert ahead["left"]["min_bw"] == pytest.approx(-0.2, abs=0.01)
+    assert ahead["left"]["fraction_toward"] == pytest.approx(0.5, abs=0.1)  # 41 samples, zeros at the ends

@@ -697,3 +697,33 @@ def test_the_support_region_turns_with_the_stance_foot(curved_problem, small_pro
     assert abs(plan.foothold(1).yaw_rad) > 0.4  # the right foot is 27 deg round
     p = node_parameters(small_problem.plan, 0.75 * small_problem.plan.stride_time_s, s)
     assert np.array_equal(p[8:10], [1.0, 0.0])  # the straight path's axis: the heading
+
+
+def test_a_stride_on_a_curve_uses_the_curved_formulation_settings(tmp_path):
+    """config/solver.yaml ``curved.formulation``: the cw / ccw strides' problems take those values, the straight
+    stride keeps its own; a name that is not a formulation setting is refused."""
+    import dataclasses
+
+    import yaml
+
+    from jog_msgs_py.task import load_task, thesis_task_path
+    from jog_prediction import pipeline
+    from jog_prediction.resources import config_path
+
+    cfg = yaml.safe_load(open(config_path("solver.yaml")))
+    curved = cfg["curved"]["formulation"]
+    assert curved and dict(FormulationSettings.load().curved_formulation) == curved
+    task = load_task(thesis_task_path())
+    task = dataclasses.replace(task, solver=dataclasses.replace(task.solver, control_points=9, nodes=5))
+    straight = pipeline._problem_for(task)[2].settings
+    assert any(getattr(straight, k) != v for k, v in curved.items())  # else this test shows nothing
+    for path in ("cw", "ccw"):
+        s = pipeline._problem_for(dataclasses.replace(task, path=path))[2].settings
+        assert {k: getattr(s, k) for k in curved} == curved
+        assert s.stages == straight.stages and s.nodes == straight.nodes
+    cfg["curved"]["formulation"]["torque_margn"] = 0.05
+    path = tmp_path / "solver.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    with pytest.raises(ValueError, match="curved.formulation: unknown formulation settings \\['torque_margn'\\]"):
+        FormulationSettings.load(str(path))
+

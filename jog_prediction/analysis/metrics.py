@@ -123,6 +123,30 @@ def vertical_force_peaks(fz_bw: np.ndarray, prominence_bw: float = PEAK_PROMINEN
     return [int((i + shift) % n) for i in peaks], dip
 
 
+def toward_turn_centre(motion: Any, centre_xy: Sequence[float], bw: float) -> dict[str, Any]:
+    """Per foot, over its loaded samples (Fz > 5 % BW): the horizontal GRF's component toward the turn centre,
+    taken from the foot's centre of pressure (BW; thesis ch. 5: on a curve the lateral GRF points toward the
+    centre): its mean, its least value and the fraction of samples where it is > 0. ``total_mean_bw``: both
+    feet's components summed and averaged over the whole stride (flight and unloaded samples count 0)."""
+    c = np.asarray(centre_xy, dtype=float)
+    out: dict[str, Any] = {}
+    total = np.zeros(len(motion.time_s))
+    for side, w in (("left", motion.grf_left), ("right", motion.grf_right)):
+        w = np.asarray(w, dtype=float)
+        fz = w[:, 2]
+        loaded = fz > LOADED_FZ_BW * bw
+        cop = np.stack([-w[:, 4], w[:, 3]], axis=1) / np.where(loaded, fz, 1.0)[:, None]  # moment about the origin
+        to_c = c - cop
+        to_c /= np.maximum(np.linalg.norm(to_c, axis=1), 1e-9)[:, None]
+        along = np.where(loaded, np.sum(w[:, :2] * to_c, axis=1), 0.0)
+        total += along
+        a = along[loaded] / bw
+        out[side] = {"mean_bw": a.mean() if a.size else None, "min_bw": a.min() if a.size else None,
+                     "fraction_toward": float(np.mean(a > 0.0)) if a.size else None}
+    out["total_mean_bw"] = total.mean() / bw
+    return out
+
+
 def motion_metrics(motion: Motion) -> dict[str, Any]:
     """GRF peaks (BW), stance fractions, hip/knee/ankle flexion ranges (deg) and peak torques, solve figures.
 
@@ -150,6 +174,9 @@ def motion_metrics(motion: Motion) -> dict[str, Any]:
         grf[side]["vertical_peaks"] = len(peaks)  # jogging: one per stance
         grf[side]["vertical_dip_bw"] = dip
     out["grf"] = grf
+    turn = getattr(motion, "stride_turn", None)
+    if turn is not None:
+        out["toward_turn_centre"] = toward_turn_centre(motion, turn.turn_centre_xy_m, bw)
 
     idx = {n: i for i, n in enumerate(motion.dof_names)}
     rom: dict[str, Any] = {}
@@ -214,6 +241,15 @@ TABLE_ROWS: tuple[tuple[str, str, str, str, str, float], ...] = (
           ("fore_aft_max_bw", "peak propulsive GRF (max fore-aft)", "BW", ".3f", 1.0),
           ("lateral_peak_abs_bw", "peak |lateral GRF|", "BW", ".3f", 1.0),
           ("stance_fraction", "stance (Fz > 5 % BW)", "% of T", ".1f", 100.0))],
+    *[("ground reaction force toward the turn centre (curves)", f"toward_turn_centre.{s}.{k}", f"{what}, {s} foot",
+       unit, fmt, scale)
+      for s in SIDES
+      for k, what, unit, fmt, scale in (
+          ("mean_bw", "mean over its stance", "BW", ".3f", 1.0),
+          ("min_bw", "least over its stance", "BW", ".3f", 1.0),
+          ("fraction_toward", "stance samples toward the centre", "%", ".1f", 100.0))],
+    ("ground reaction force toward the turn centre (curves)", "toward_turn_centre.total_mean_bw",
+     "both feet, mean over the stride", "BW", ".3f", 1.0),
     *[("range of motion", f"range_of_motion.{s}_{j}.range_deg", f"{s} {j} range", "deg", ".1f", 1.0)
       for s, j in _JOINT_ROWS],
     *[("peak joint torque", f"peak_torque.{s}_{j}.peak_abs_nm", f"{s} {j} peak |torque|", "N*m", ".1f", 1.0)

@@ -73,10 +73,18 @@ class FormulationSettings:
     step_end_tolerance: float = 0.0  # the right step's end posture within this of the left step's start
     # (name, value) of the formulation settings both steps use instead of the stride's (config step.formulation)
     step_formulation: tuple[tuple[str, Any], ...] = ()
+    # (name, value) of the formulation settings the strides on a curve (cw, ccw) use instead of the straight
+    # stride's (config curved.formulation)
+    curved_formulation: tuple[tuple[str, Any], ...] = ()
     ipopt: tuple[tuple[str, Any], ...] = ()
     ipopt_warm_start: tuple[tuple[str, Any], ...] = ()  # extra IPOPT options of the stages after the first
     max_wall_time_s: float = 300.0
     sample_rate_hz: float = 200.0
+
+    def on_curve(self) -> "FormulationSettings":
+        """The settings of a stride on a curve (cw, ccw): ``curved_formulation`` over these (config/solver.yaml
+        ``curved``)."""
+        return dataclasses.replace(self, **dict(self.curved_formulation))
 
     @classmethod
     def load(cls, path: str | None = None, overrides: Mapping[str, Any] | None = None) -> "FormulationSettings":
@@ -103,11 +111,17 @@ class FormulationSettings:
                                       "end_tolerance", "formulation"}
         if unknown_step:
             raise ValueError(f"config/solver.yaml: unknown step settings {sorted(unknown_step)}")
+        curved = dict(cfg.get("curved", {}) or {})
+        unknown_curved = set(curved) - {"formulation"}
+        if unknown_curved:
+            raise ValueError(f"config/solver.yaml: unknown curved settings {sorted(unknown_curved)}")
         step_form = dict(step.get("formulation", {}) or {})
+        curved_form = dict(curved.get("formulation", {}) or {})
         known = {f.name for f in dataclasses.fields(cls)}
-        bad = sorted(set(step_form) - known)
-        if bad:
-            raise ValueError(f"config/solver.yaml: step.formulation: unknown formulation settings {bad}")
+        for where, mapping in (("step", step_form), ("curved", curved_form)):
+            bad = sorted(set(mapping) - known)
+            if bad:
+                raise ValueError(f"config/solver.yaml: {where}.formulation: unknown formulation settings {bad}")
         unknown = set(form) - known
         if unknown:
             raise ValueError(f"config/solver.yaml: unknown formulation settings {sorted(unknown)}")
@@ -162,7 +176,8 @@ class FormulationSettings:
                       step_acceleration_epsilon=float(step.get("acceleration_epsilon", 0.0)),
                       step_junction_position_band_m=float(step.get("junction_position_band_m", 0.001)),
                       step_end_tolerance=float(step.get("end_tolerance", 0.0)),
-                      step_formulation=tuple(sorted(step_form.items())))
+                      step_formulation=tuple(sorted(step_form.items())),
+                      curved_formulation=tuple(sorted(curved_form.items())))
         settings = cls(**kwargs)
         if overrides:
             settings = dataclasses.replace(settings, **dict(overrides))
