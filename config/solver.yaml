@@ -78,14 +78,14 @@ formulation:
   zmp_margin_m: 0.01
   # Across the foot the region is half the foot's width less this inset. With the full half-width (4.95 cm) and
   # the 1 cm along margin its corners lie 5.05 cm from the contact points' line, beyond the audit's 5 cm; a ccw
-  # solve's centre of pressure went 5.04 cm off its foot there. 0 by default: the straight solve passes with
-  # 4.0 cm and was not re-verified with an inset (docs/formulation.md, "Curved paths").
+  # solve's centre of pressure went 5.04 cm off its foot there. 0 for the straight stride, which passes with
+  # 4.0 cm; the steps and the curves use 5 mm (step.formulation, curved.formulation below).
   zmp_lateral_inset_m: 0.0
   # The dynamic strength (eq. 2.8) allows more than the static limit on its eccentric side; the URDF's effort
   # limit, which the audit checks, is the static one. true caps the strength rows at the effort (the ccw solve
   # needs it: upper spine rotation 52.7 N*m against 45). Off by default: with it the straight solve's last stage
-  # took 152 iterations instead of 54 (same solution: tracking 1.1832 against 1.1827) - a decision between
-  # the two limits is still open (docs/formulation.md, "Curved paths").
+  # took 152 iterations instead of 54 (same solution: tracking 1.1832 against 1.1827). The steps and the curves
+  # cap (step.formulation, curved.formulation below).
   strength_effort_cap: false
   # Continuity of accelerations (eq. 4.8): |q''(0) - q''(T)| <= epsilon, thesis range 0.001-10.
   acceleration_continuity_epsilon: 10.0  # the large end of the range: the stride starts at a toe strike
