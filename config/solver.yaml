@@ -45,6 +45,12 @@ formulation:
   # A loaded sole lies flat across its width (the contact points are on the foot's midline and would let it roll):
   # assumption, the ~3 deg a 5 cm half-width tilts when its edge pad compresses by 3 mm, rounded up to 5 deg.
   contact_roll_band_rad: 0.087
+  # A stance foot's unloaded contact points stay not below its loaded ones (contact_order rows), in these gaits.
+  # Walking strikes with the heel and rolls the fore-foot down onto the ground (the heel rocker): without the rows
+  # the 0.8 m/s walk's descending mid-foot dipped under its loaded heel within the height band and was then the
+  # foot's lowest point, moving at 6.1 cm/s (the audit: 5 cm/s). Jogging (a fore-foot strike) passes the audit
+  # without them, and its solutions are not re-verified with them.
+  contact_order_gaits: [walk]
   # The contact rows need only forward kinematics: they are evaluated on their own denser grid (this rate,
   # plus the time nodes) so that no foot sinks into the ground between two time nodes.
   kinematic_rate_hz: 200  # the published sample rate: the contact rows hold at every sample the audit checks
@@ -116,7 +122,7 @@ stages:
   # 0.965 of 1) in 54 iterations instead of 95.
   - {name: kinematic, tracking: 1.0, effort: 0.0, constraints: kinematic}
   - {name: ground, tracking: 0.5, effort: 0.5,
-     constraints: "contact_height,contact_velocity,contact_position,contact_roll,unilateral,friction,zmp,flight_wrench"}
+     constraints: "contact_height,contact_velocity,contact_position,contact_roll,contact_order,unilateral,friction,zmp,flight_wrench"}
   - {name: tracking+effort, tracking: 0.5, effort: 0.5, constraints: all, nodes: 51}
 
 # The one-step formulation (thesis ch. 3; formulation/step.py, docs/formulation.md "The one-step formulation"):
@@ -131,13 +137,13 @@ step:
     # w3 = 0.2 (position symmetry, eq. 3.5); the ground stage in between as in the stride's stages above
     - {name: kinematic, tracking: 1.0, effort: 0.0, constraints: kinematic}
     - {name: ground, tracking: 0.4, effort: 0.4, symmetry: 0.2,
-       constraints: "contact_height,contact_velocity,contact_position,contact_roll,unilateral,friction,zmp,flight_wrench"}
+       constraints: "contact_height,contact_velocity,contact_position,contact_roll,contact_order,unilateral,friction,zmp,flight_wrench"}
     - {name: tracking+effort+symmetry, tracking: 0.4, effort: 0.4, symmetry: 0.2, constraints: all, nodes: 101}
   right_stages:
     # sec. 3.1.6: tracking alone, then w1 = w2 = 0.5
     - {name: kinematic, tracking: 1.0, effort: 0.0, constraints: kinematic}
     - {name: ground, tracking: 0.5, effort: 0.5,
-       constraints: "contact_height,contact_velocity,contact_position,contact_roll,unilateral,friction,zmp,flight_wrench"}
+       constraints: "contact_height,contact_velocity,contact_position,contact_roll,contact_order,unilateral,friction,zmp,flight_wrench"}
     - {name: tracking+effort, tracking: 0.5, effort: 0.5, constraints: all, nodes: 101}
   # eq. 3.9 writes the left step's acceleration symmetry as an equality: 0. (The right step's accelerations at
   # the junctions are free, as in eq. 3.16: formulation/step.py says why.)

@@ -340,6 +340,38 @@ def test_a_loaded_foot_must_lie_flat_across_its_width(small_problem):
     assert swing and np.all(np.isinf(ub[0, swing]))
 
 
+def test_a_walking_stance_foot_keeps_its_unloaded_points_above_its_loaded_ones(small_problem):
+    """contact_order (walking's heel rocker): each row is one foot's height difference of two contact points; in a
+    stance phase an unloaded point may not be below a loaded one of the same foot. Jogging has no such bounds."""
+    import pinocchio as pin
+
+    from jog_prediction.formulation.stride import CONTACT_FRAMES, CONTACT_ORDER_PAIRS
+
+    human = small_problem.human
+    plan = make_gait_plan(gait="walk", speed_mps=0.8, step_length_m=0.5, foot_layout=FootLayout.from_model(human))
+    ref = load_reference_stride(human)
+    settings = small_problem.settings
+    assert settings.contact_order_gaits == ("walk",)
+    walk = build_stride_problem(human, plan, plan_reference(ref, plan, settings), ref.tracked, settings)
+    kin = walk.groups[1]
+    sl = kin.rows.slice("contact_order")
+    model, data = human.model, human.model.createData()
+    q = human.standing_configuration().copy()
+    g = np.array(kin.function(q, np.zeros_like(q), np.zeros_like(q), kin.params[:, 0], np.zeros(0))[0]).ravel()
+    pin.framesForwardKinematics(model, data, q)
+    z = [data.oMf[model.getFrameId(f)].translation[2] for f in CONTACT_FRAMES]
+    assert np.allclose(g[sl], [z[a] - z[b] for a, b in CONTACT_ORDER_PAIRS], atol=1e-12)
+    heel_only = [k for k, t in enumerate(kin.times) if {n for n in plan.contact_positions(t) if n.startswith("l_")}
+                 == {"l_heel"}]
+    assert heel_only  # the heel strike's first sub-phase
+    lb, ub = kin.lbg[sl], kin.ubg[sl]
+    for k in heel_only:  # heel - midfoot <= 0, heel - toe <= 0; midfoot - toe free (both unloaded)
+        assert ub[0, k] == 0.0 and ub[1, k] == 0.0 and np.isinf(lb[0, k]) and np.isinf(lb[1, k])
+        assert np.isinf(lb[2, k]) and np.isinf(ub[2, k])
+    jog = small_problem.groups[1]
+    assert np.all(np.isinf(jog.lbg[jog.rows.slice("contact_order")]))
+    assert np.all(np.isinf(jog.ubg[jog.rows.slice("contact_order")]))
+
 def test_torque_limit_scale_widens_only_the_torque_rows(small_problem):
     prob = small_problem
     (lb1, ub1), (klb1, kub1) = prob.stage_bounds("all")

@@ -31,6 +31,8 @@ class FormulationSettings:
     contact_speed_band_mps: float = 0.01
     contact_position_band_m: float = 0.002
     contact_roll_band_rad: float = 0.087
+    # gaits whose stance feet keep their unloaded contact points not below their loaded ones (contact_order rows)
+    contact_order_gaits: tuple[str, ...] = ()
     single_support_min_fz_bw: float = 0.0
     min_load_transfer_clearance_s: float = 0.02
     # Per gait: the vertical load of a foot in single support rises until the first fraction of its stance and
@@ -164,6 +166,8 @@ class FormulationSettings:
                                      f"got {value!r}")
                 windows.append((str(gait), win))
             kwargs[key] = tuple(sorted(windows))
+        if "contact_order_gaits" in kwargs:
+            kwargs["contact_order_gaits"] = tuple(str(g) for g in (kwargs["contact_order_gaits"] or ()))
         if "transfer_refinement_s" in kwargs:
             kwargs["transfer_refinement_s"] = tuple(float(v) for v in kwargs["transfer_refinement_s"])
         kwargs.update(ipopt=tuple(sorted(ipopt.items())), max_wall_time_s=wall,

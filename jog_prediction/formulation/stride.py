@@ -115,7 +115,10 @@ class NodeRows:
         raise KeyError(name)
 
 
-KINEMATIC_BLOCKS = ("contact_height", "contact_velocity", "contact_position", "contact_roll")
+KINEMATIC_BLOCKS = ("contact_height", "contact_velocity", "contact_position", "contact_roll", "contact_order")
+# The pairs of one foot's contact points whose height difference the contact_order rows bound (CONTACT_FRAMES'
+# indices: heel, midfoot, toe of the left foot, then of the right)
+CONTACT_ORDER_PAIRS = tuple((f + a, f + b) for f in (0, 3) for a, b in ((0, 1), (0, 2), (1, 2)))
 # Rows linear in x across nodes (after the node rows): the continuity rows are always bounded, these by name.
 LINEAR_BLOCKS = ("vertical_load_shape", "fore_aft_shape")
 
@@ -433,8 +436,11 @@ def _node_functions(human: HumanModel, sym: SymbolicModel, torque: TorqueLimits,
         ("contact_velocity", 3 * len(CONTACT_FRAMES)),
         ("contact_position", 2 * len(CONTACT_FRAMES)),
         ("contact_roll", 2),
+        ("contact_order", len(CONTACT_ORDER_PAIRS)),
     ))
-    gk = ca.vertcat(ca.vertcat(*heights), ca.vertcat(*vels), ca.vertcat(*xys), ca.vertcat(*rolls))
+    order = [heights[a] - heights[b] for a, b in CONTACT_ORDER_PAIRS]
+    gk = ca.vertcat(ca.vertcat(*heights), ca.vertcat(*vels), ca.vertcat(*xys), ca.vertcat(*rolls),
+                    ca.vertcat(*order))
     no_lift = ca.SX.sym("w", 0)
     kin_fn = ca.Function("stride_kinematics", [q, v, a, p, no_lift], [gk, ca.SX(0, 1)], ["q", "v", "a", "p", "w"],
                          ["g", "tau_n"])
@@ -506,6 +512,16 @@ def _kinematic_bounds(rows: NodeRows, plan: GaitPlan, t: float,
     for k, prefix in enumerate(("l_", "r_")):
         if any(name.startswith(prefix) for name in loaded):
             lb[rs.start + k], ub[rs.start + k] = -band, band
+    if plan.gait in settings.contact_order_gaits:
+        # a stance foot's unloaded points are not below its loaded ones (the heel rocker after a heel strike: the
+        # fore-foot comes down onto the ground, it does not reach it first)
+        os_ = rows.slice("contact_order")
+        for k, (a, b) in enumerate(CONTACT_ORDER_PAIRS):  # row: height of a - height of b
+            na, nb = CONTACT_FRAMES[a], CONTACT_FRAMES[b]
+            if na not in loaded and nb in loaded:
+                lb[os_.start + k] = 0.0
+            elif na in loaded and nb not in loaded:
+                ub[os_.start + k] = 0.0
     return lb, ub
 
 
