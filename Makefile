@@ -17,7 +17,7 @@ setup:
 	@bash scripts/setup_env.sh
 
 test: setup
-	$(PY) -m pytest test -q
+	$(PY) -m pytest test -q --durations=25
 
 # The main job: the thesis's straight one-stride jog (config/tasks/straight_stride.yaml) solved end to end into
 # bags/straight_stride/ (rosbag2 MCAP), then audited and plotted into bags/figures/straight_stride/.

@@ -1,0 +1,51 @@
+"""The walking baseline (thesis sec. 4.2): the 0.8 m/s walk with L = 0.5 m solved through the CLI, audited from its
+bag, and compared with the session's jog (conftest.py ``solved``): the thesis's hypothesis test sets the two side
+by side. Walking's heel strike needs the contact_order rows (docs/formulation.md, "The walking baseline")."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from jog_msgs_py.task import thesis_task_path
+from jog_prediction.analysis import audit_motion, motion_metrics
+from jog_prediction.bag import read_motion
+
+BIN = Path(sys.executable).parent
+
+
+@pytest.fixture(scope="module")
+def walked(tmp_path_factory):
+    out = tmp_path_factory.mktemp("walk")
+    proc = subprocess.run([str(BIN / "jog-predict"), "solve", str(thesis_task_path()), "--out", str(out),
+                           "--set", "gait=walk", "--set", "speed_mps=0.8", "--set", "step_length_m=0.5",
+                           "--set", "id=walk"], capture_output=True, text=True, timeout=3600, cwd=out)
+    lines = proc.stdout.strip().splitlines()
+    assert lines, f"jog-predict printed nothing; stderr tail:\n{proc.stderr[-3000:]}"
+    summary = json.loads(lines[-1])
+    assert proc.returncode == 0 and summary["success"], (
+        f"the walk did not solve: {summary.get('message')}\nstderr tail:\n{proc.stderr[-3000:]}")
+    return summary, read_motion(out / "walk")
+
+
+def test_the_walk_passes_the_audit_at_every_sample(walked):
+    _, motion = walked
+    report = audit_motion(motion, periodicity="stride")
+    assert report.passed, report.text()
+    assert motion.duration_s == pytest.approx(2 * 0.5 / 0.8, rel=1e-6)  # T = 2 L / v
+
+
+def test_walking_has_long_double_supports_and_lower_peak_forces_than_jogging(solved, walked):
+    _, jog, _, _ = solved
+    _, walk = walked
+    mj, mw = motion_metrics(jog), motion_metrics(walk)
+    bw = walk.body_weight_n
+    both = (np.asarray(walk.grf_left)[:, 2] > 0.05 * bw) & (np.asarray(walk.grf_right)[:, 2] > 0.05 * bw)
+    assert np.mean(both) > 0.10  # config/gait.yaml: 24 % of the stride in double support (jogging: 0.5 %)
+    for side in ("left", "right"):
+        assert mw["grf"][side]["stance_fraction"] > 0.55 > mj["grf"][side]["stance_fraction"]
+        assert mw["grf"][side]["vertical_peak_bw"] < mj["grf"][side]["vertical_peak_bw"] - 0.1
