@@ -5,18 +5,13 @@ through the node, which then starts from this solve's stored solution).
 """
 from __future__ import annotations
 
-import json
 import os
-import subprocess
-import sys
-from pathlib import Path
 
 import pytest
 
-from jog_msgs_py.task import thesis_task_path
 from jog_prediction.bag import read_motion
+from solves import solve_thesis_task
 
-BIN = Path(sys.executable).parent
 
 
 @pytest.fixture(scope="session", autouse=True)
@@ -37,15 +32,9 @@ def solution_cache(tmp_path_factory):
 def solved(tmp_path_factory):
     """(the JSON summary printed last, the recorded motion, the bag directory, stderr) of one solve."""
     out = tmp_path_factory.mktemp("solve")
-    proc = subprocess.run([str(BIN / "jog-predict"), "solve", str(thesis_task_path()), "--out", str(out)],
-                          capture_output=True, text=True, timeout=3600, cwd=out)
-    lines = proc.stdout.strip().splitlines()
-    assert lines, f"jog-predict printed nothing; stderr tail:\n{proc.stderr[-3000:]}"
-    summary = json.loads(lines[-1])
-    assert proc.returncode == 0 and summary["success"], (
-        f"the thesis task did not solve: {summary.get('message')}\nstderr tail:\n{proc.stderr[-3000:]}")
-    assert "cached solution" not in proc.stderr, "the session's first solve started from a cached solution"
+    summary, stderr = solve_thesis_task(out)
+    assert "cached solution" not in stderr, "the session's first solve started from a cached solution"
     bag = out / "straight_stride"
-    return summary, read_motion(bag), bag, proc.stderr
+    return summary, read_motion(bag), bag, stderr
 
 

@@ -7,32 +7,22 @@ audited like any other.
 """
 from __future__ import annotations
 
-import json
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from jog_msgs_py.task import thesis_task_path
 from jog_prediction.analysis.audit import audit_motion
 from jog_prediction.bag import read_motion
+from solves import solve_thesis_task
 
-BIN = Path(sys.executable).parent
 BACKPACK_40LB_KG = 18.14
 
 
 @pytest.fixture(scope="module")
 def loaded(solved, tmp_path_factory):
     out = tmp_path_factory.mktemp("backpack")
-    proc = subprocess.run([str(BIN / "jog-predict"), "solve", str(thesis_task_path()), "--out", str(out),
-                           "--set", f"loads.backpack_kg={BACKPACK_40LB_KG}", "--set", "id=backpack_40lb"],
-                          capture_output=True, text=True, timeout=3600, cwd=out)
-    summary = json.loads(proc.stdout.strip().splitlines()[-1])
-    assert proc.returncode == 0 and summary["success"], (
-        f"the 40 lb task did not solve: {summary.get('message')}\n{proc.stderr[-3000:]}")
-    return summary, read_motion(out / "backpack_40lb"), proc.stderr
+    summary, stderr = solve_thesis_task(out, f"loads.backpack_kg={BACKPACK_40LB_KG}", "id=backpack_40lb")
+    return summary, read_motion(out / "backpack_40lb"), stderr
 
 
 def test_the_loaded_task_starts_from_the_unloaded_solution_and_passes_the_audit(loaded):

@@ -19,11 +19,11 @@ import pytest
 
 from jog_prediction.analysis.audit import audit_motion, dof_permutation, load_urdf_model
 from jog_prediction.analysis.metrics import vertical_force_peaks
+from inverse_dynamics import rnea_with_foot_wrenches
 
 REPO = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
 CONTACTS = {"left": ("l_heel", "l_midfoot", "l_toe"), "right": ("r_heel", "r_midfoot", "r_toe")}
-WRENCH_FRAME = {"left": "l_sole", "right": "r_sole"}
 ROOT = ("GT1", "GT2", "GT3", "GR1", "GR2", "GR3")
 
 
@@ -36,7 +36,7 @@ def physics(solved):
     perm = dof_permutation(model, rec.dof_names)
     names = [rec.dof_names[k] for k in perm]
     Q, V, A, TAU = (np.asarray(x)[:, perm] for x in (rec.q, rec.qd, rec.qdd, rec.tau))
-    frame_ids = {f: model.getFrameId(f) for side in CONTACTS for f in CONTACTS[side] + (WRENCH_FRAME[side],)}
+    frame_ids = {f: model.getFrameId(f) for side in CONTACTS for f in CONTACTS[side]}
     n = len(rec.time_s)
     tau_id = np.zeros_like(TAU)
     residual = np.zeros((n, 6))
@@ -45,18 +45,7 @@ def physics(solved):
     com = np.zeros((n, 3))
     root_j = model.getJointId("GR3")
     for k in range(n):
-        pin.forwardKinematics(model, data, Q[k], V[k])
-        pin.updateFramePlacements(model, data)
-        fext = pin.StdVec_Force()
-        for _ in range(model.njoints):
-            fext.append(pin.Force.Zero())
-        for side, W in (("left", rec.grf_left[k]), ("right", rec.grf_right[k])):
-            fid = frame_ids[WRENCH_FRAME[side]]
-            j = model.frames[fid].parentJoint
-            oMi = data.oMi[j]
-            # the bag's world wrench (force, moment about the world origin) in the joint's local frame
-            fext[j] = fext[j] + oMi.actInv(pin.Force(np.asarray(W[:3]), np.asarray(W[3:])))
-        tau_id[k] = pin.rnea(model, data, Q[k], V[k], A[k], fext)
+        tau_id[k] = rnea_with_foot_wrenches(model, data, Q[k], V[k], A[k], rec.grf_left[k], rec.grf_right[k])
         c = pin.centerOfMass(model, data, Q[k])
         com[k] = c
         # the root joint's generalised force is the unbalanced wrench: as a world wrench about the CoM

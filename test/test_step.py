@@ -3,9 +3,6 @@ on small problems, and one real solve of the straight step task, checked from it
 from __future__ import annotations
 
 import dataclasses
-import json
-import subprocess
-import sys
 
 import numpy as np
 import pinocchio as pin
@@ -24,10 +21,8 @@ from jog_prediction.gait.plan import make_gait_plan
 from jog_prediction.model.joints import DOF_INDEX, DOF_NAMES, NDOF, mirror_matrix
 from jog_prediction.solver.ipopt import join_steps
 from jog_prediction.solver.nlp import StrideNLP
-
-from pathlib import Path
-
-BIN = Path(sys.executable).parent
+from inverse_dynamics import rnea_with_foot_wrenches
+from solves import solve_thesis_task
 
 
 def _step_task(**changes):
@@ -225,15 +220,8 @@ def test_mirror_posture_puts_each_foot_where_the_other_was_reflected_and_moved_o
 def step_solved(tmp_path_factory):
     """(the JSON summary, the recorded motion) of `jog-predict solve` of the thesis task with formulation step."""
     out = tmp_path_factory.mktemp("step")
-    proc = subprocess.run([str(BIN / "jog-predict"), "solve", str(thesis_task_path()), "--set", "formulation=step",
-                           "--set", "id=straight_step", "--out", str(out)],
-                          capture_output=True, text=True, timeout=3600, cwd=out)
-    lines = proc.stdout.strip().splitlines()
-    assert lines, f"jog-predict printed nothing; stderr tail:\n{proc.stderr[-3000:]}"
-    summary = json.loads(lines[-1])
-    assert proc.returncode == 0 and summary["success"], (
-        f"the step task did not solve: {summary.get('message')}\nstderr tail:\n{proc.stderr[-3000:]}")
-    return summary, read_motion(out / "straight_step"), proc.stderr
+    summary, stderr = solve_thesis_task(out, "formulation=step", "id=straight_step")
+    return summary, read_motion(out / "straight_step"), stderr
 
 
 def test_the_step_solve_runs_both_steps_stages_and_joins_them_into_one_stride(step_solved):
@@ -259,15 +247,7 @@ def test_the_joined_stride_passes_the_audit_and_its_torques_are_inverse_dynamics
     Q, V, A, TAU = (np.asarray(x)[:, perm] for x in (rec.q, rec.qd, rec.qdd, rec.tau))
     worst = 0.0
     for k in range(0, len(rec.time_s), 7):
-        pin.forwardKinematics(model, data, Q[k], V[k])
-        pin.updateFramePlacements(model, data)
-        fext = pin.StdVec_Force()
-        for _ in range(model.njoints):
-            fext.append(pin.Force.Zero())
-        for frame, W in (("l_sole", rec.grf_left[k]), ("r_sole", rec.grf_right[k])):
-            j = model.frames[model.getFrameId(frame)].parentJoint
-            fext[j] = fext[j] + data.oMi[j].actInv(pin.Force(np.asarray(W[:3]), np.asarray(W[3:])))
-        tau = pin.rnea(model, data, Q[k], V[k], A[k], fext)
+        tau = rnea_with_foot_wrenches(model, data, Q[k], V[k], A[k], rec.grf_left[k], rec.grf_right[k])
         worst = max(worst, float(np.max(np.abs(tau[6:] - TAU[k, 6:]))))
     assert worst < 0.01 * float(np.max(np.abs(TAU[:, 6:])))
 

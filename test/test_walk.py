@@ -3,32 +3,20 @@ bag, and compared with the session's jog (conftest.py ``solved``): the thesis's 
 by side. Walking's heel strike needs the contact_order rows (docs/formulation.md, "The walking baseline")."""
 from __future__ import annotations
 
-import json
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from jog_msgs_py.task import thesis_task_path
 from jog_prediction.analysis import audit_motion, motion_metrics
 from jog_prediction.bag import read_motion
+from solves import solve_thesis_task
 
-BIN = Path(sys.executable).parent
 
 
 @pytest.fixture(scope="module")
 def walked(tmp_path_factory):
     out = tmp_path_factory.mktemp("walk")
-    proc = subprocess.run([str(BIN / "jog-predict"), "solve", str(thesis_task_path()), "--out", str(out),
-                           "--set", "gait=walk", "--set", "speed_mps=0.8", "--set", "step_length_m=0.5",
-                           "--set", "id=walk"], capture_output=True, text=True, timeout=3600, cwd=out)
-    lines = proc.stdout.strip().splitlines()
-    assert lines, f"jog-predict printed nothing; stderr tail:\n{proc.stderr[-3000:]}"
-    summary = json.loads(lines[-1])
-    assert proc.returncode == 0 and summary["success"], (
-        f"the walk did not solve: {summary.get('message')}\nstderr tail:\n{proc.stderr[-3000:]}")
+    summary, _ = solve_thesis_task(out, "gait=walk", "speed_mps=0.8", "step_length_m=0.5", "id=walk")
     return summary, read_motion(out / "walk")
 
 
