@@ -3,7 +3,8 @@
 The node is started as ``ros2 run`` would (``.venv/bin/planner_node --ros-args -p bag_dir:=<tmp> ...``); a
 client process (``CLIENT`` below, driven over stdin/stdout with JSON lines) publishes tasks / cancels and
 reports every status event with its CLOCK_MONOTONIC receive time. Each test gets its own random
-ROS_DOMAIN_ID in 100..200 and localhost-only discovery, every wait is bounded, and every process is
+ROS_DOMAIN_ID in 50..99 and localhost-only discovery (IDs above 101 put Fast DDS's ports in Linux's
+ephemeral range, 32768 and up, which the ROS docs warn against), every wait is bounded, and every process is
 terminated in a ``finally``.
 
 A real solve goes through the node end to end in test_the_thesis_task_succeeds_through_the_node_into_a_bag
@@ -200,6 +201,10 @@ rclpy.shutdown()
 '''
 
 
+def _domain() -> int:
+    return random.SystemRandom().randint(50, 99)  # test_play.py takes 1..49
+
+
 def _env(domain: int) -> dict[str, str]:
     env = {k: v for k, v in os.environ.items() if not k.startswith(("ROS_", "RMW_"))}
     env.update({"ROS_DOMAIN_ID": str(domain), "ROS_LOCALHOST_ONLY": "1", "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
@@ -221,8 +226,9 @@ def _stop(proc: subprocess.Popen | None, grace_s: float = 5.0) -> None:
 class Lines:
     """The stdout of a helper process, one decoded JSON line at a time, with bounded waits."""
 
-    def __init__(self, proc: subprocess.Popen) -> None:
+    def __init__(self, proc: subprocess.Popen, node_log=None) -> None:
         self.proc = proc
+        self.node_log = node_log  # () -> str: the planner node's output, shown when a wait fails
         self.q: queue.Queue = queue.Queue()
         self.seen: list[dict] = []
         threading.Thread(target=self._read, daemon=True).start()
@@ -243,16 +249,24 @@ class Lines:
         while True:
             left = deadline - time.monotonic()
             if left <= 0:
-                raise AssertionError(f"timeout after {timeout} s waiting for {what}; seen: {self.seen[-10:]}")
+                raise AssertionError(f"timeout after {timeout} s waiting for {what}; seen: {self.seen[-10:]}"
+                                     + self._node_log_tail())
             try:
                 item = self.q.get(timeout=min(left, 0.5))
             except queue.Empty:
                 if self.proc.poll() is not None and self.q.empty():
-                    raise AssertionError(f"helper exited ({self.proc.returncode}) waiting for {what}") from None
+                    raise AssertionError(f"helper exited ({self.proc.returncode}) waiting for {what}"
+                                         + self._node_log_tail()) from None
                 continue
             self.seen.append(item)
             if pred(item):
                 return item
+
+    def _node_log_tail(self, lines: int = 40) -> str:
+        if self.node_log is None:
+            return ""
+        tail = "\n".join(self.node_log().splitlines()[-lines:])
+        return f"\nthe planner node's last {lines} log lines:\n{tail}"
 
     def event(self, kind: str, task_id: str | None, timeout: float) -> dict:
         return self.expect(lambda x: "status" in x and x["status"]["event"] == kind and x["status"]["id"] == task_id,
@@ -266,7 +280,7 @@ class Graph:
     """A planner node and a client in one fresh ROS domain."""
 
     def __init__(self, tmp_path: Path, *params: str, motion: bool = False) -> None:
-        self.domain = random.randint(100, 200)
+        self.domain = _domain()
         self.env = _env(self.domain)
         self.bag_dir = tmp_path / "bags"
         self.node_log = open(tmp_path / "node.log", "w+")
@@ -281,7 +295,7 @@ class Graph:
                                             *(["--motion"] if motion else [])], env=self.env, cwd=REPO, text=True,
                                            stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                            stderr=subprocess.DEVNULL)
-            self.lines = Lines(self.client)
+            self.lines = Lines(self.client, self.log)
             ready = self.lines.expect(lambda x: "ready" in x, 50, "discovery")
             assert ready["ready"], f"client did not discover the node; node log:\n{self.log()}"
         except BaseException:
@@ -542,7 +556,7 @@ def test_publication_path_of_a_solved_motion(tmp_path):
     from rosbags.typesys import Stores, get_typestore
 
     n, rate = 101, 200.0
-    env = _env(random.randint(100, 200))
+    env = _env(_domain())
     bag_dir = tmp_path / "bags"
     client = pub = None
     try:
@@ -626,7 +640,7 @@ def test_jog_task_send_prints_the_events_and_exits_1_on_failure(graph_factory, t
     bad = subprocess.run([str(BIN / "jog-task"), "send", '{"id": "x", "speed_mps": -1}', "--wait"], env=g.env,
                          capture_output=True, text=True, timeout=30)
     assert bad.returncode == 2 and "speed_mps" in bad.stderr
-    alone = _env((g.domain - 100 + 50) % 101 + 100)  # another domain, without a planner: timeout
+    alone = _env((g.domain - 50 + 25) % 50 + 50)  # another domain, without a planner: timeout
     r = subprocess.run([str(BIN / "jog-task"), "send", '{"id": "nobody"}', "--wait", "--timeout", "2"], env=alone,
                        capture_output=True, text=True, timeout=30)
     assert r.returncode == 3, (r.stdout, r.stderr)
@@ -635,7 +649,7 @@ def test_jog_task_send_prints_the_events_and_exits_1_on_failure(graph_factory, t
 def test_parameters_come_from_planner_yaml_and_are_checked(tmp_path):
     """config/planner.yaml gives the defaults; --params-file and -p override them; an invalid value stops
     the node with a message (exit 2) instead of running with it."""
-    env = _env(random.randint(100, 200))
+    env = _env(_domain())
     params = tmp_path / "params.yaml"
     params.write_text("/**:\n  ros__parameters:\n    queue_size: 7\n    default_subject:\n      mass_kg: 70.0\n")
     log_path = tmp_path / "node.log"

@@ -4,7 +4,7 @@ The bag is a synthetic Motion of the real human model (55 DOFs, 1.6 s at 25 Hz, 
 "flight" window) recorded with write_motion_bag, as in test_bag.py. ``jog-play`` runs as a user runs it
 (``.venv/bin/jog-play BAG ...``); the subscriber (``SUBSCRIBER`` below, driven over stdin/stdout with JSON
 lines) records every message's key (header stamp, or a hash of a String's data) with its CLOCK_MONOTONIC
-receive time. Each test gets its own random ROS_DOMAIN_ID (1..99, apart from test_planner_node's 100..200)
+receive time. Each test gets its own random ROS_DOMAIN_ID (1..49, apart from test_planner_node's 50..99)
 and localhost-only discovery; every wait is bounded and every process is stopped in a ``finally``.
 """
 from __future__ import annotations
@@ -140,7 +140,7 @@ def topics(recorded) -> list:
 # ---- processes -----------------------------------------------------------------------------------------------
 def _env() -> dict[str, str]:
     env = {k: v for k, v in os.environ.items() if not k.startswith(("ROS_", "RMW_"))}
-    env.update({"ROS_DOMAIN_ID": str(random.SystemRandom().randint(1, 99)),
+    env.update({"ROS_DOMAIN_ID": str(random.SystemRandom().randint(1, 49)),
                 "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "PYTHONUNBUFFERED": "1"})
     return env
 
