@@ -48,9 +48,11 @@ formulation:
   # A stance foot's unloaded contact points stay not below its loaded ones (contact_order rows), in these gaits.
   # Walking strikes with the heel and rolls the fore-foot down onto the ground (the heel rocker): without the rows
   # the 0.8 m/s walk's descending mid-foot dipped under its loaded heel within the height band and was then the
-  # foot's lowest point, moving at 6.1 cm/s (the audit: 5 cm/s). Jogging (a fore-foot strike) passes the audit
-  # without them, and its solutions are not re-verified with them.
-  contact_order_gaits: [walk]
+  # foot's lowest point, moving at 6.1 cm/s (the audit: 5 cm/s). Jogging strikes with the fore-foot and lowers
+  # the heel after it: without the rows the 40 lb step converged but a foot slid 8.0 cm/s 12 ms after the right
+  # strike, with them it passes (docs/formulation.md). The stages below bound them in the last stage only: bound
+  # from the kinematic stage on, the straight stride's ground stage took 176 iterations instead of 91.
+  contact_order_gaits: [walk, jog]
   # The contact rows need only forward kinematics: they are evaluated on their own denser grid (this rate,
   # plus the time nodes) so that no foot sinks into the ground between two time nodes.
   kinematic_rate_hz: 200  # the published sample rate: the contact rows hold at every sample the audit checks
@@ -109,7 +111,8 @@ formulation:
 stages:
   # thesis sec. 4.1.4: stage 1 tracking only (w1 = 1) gives a kinematic solution; stage 2 starts from it
   # with w1 = w2 = 0.5. Ours, in between (docs/formulation.md):
-  # - kinematic: the tracking objective with the kinematic constraints only (contact, continuity, joint limits);
+  # - kinematic: the tracking objective with the kinematic constraints only (contact, continuity, joint limits),
+  #   but not contact_order, which only the last stage bounds (see contact_order_gaits);
   # - ground: w1 = w2 = 0.5 with the ground-reaction rows (unilateral, friction, ZMP) but no torque limits, nor
   #   the double-support centre-of-pressure rows (with them this stage took 352 iterations instead of 91);
   # - tracking+effort: the thesis's stage 2, every constraint at its real limit, on a denser grid (the
@@ -120,9 +123,9 @@ stages:
   # iterations and cost 184 of their own (docs/formulation.md, "Speed"); the rows and limits are the same.
   # The last stage ran on 71 uniform nodes until session 5; on 51 the audit passes (COP 4.0 cm of 5, effort
   # 0.965 of 1) in 54 iterations instead of 95.
-  - {name: kinematic, tracking: 1.0, effort: 0.0, constraints: kinematic}
+  - {name: kinematic, tracking: 1.0, effort: 0.0, constraints: "contact_height,contact_velocity,contact_position,contact_roll"}
   - {name: ground, tracking: 0.5, effort: 0.5,
-     constraints: "contact_height,contact_velocity,contact_position,contact_roll,contact_order,unilateral,friction,zmp,flight_wrench"}
+     constraints: "contact_height,contact_velocity,contact_position,contact_roll,unilateral,friction,zmp,flight_wrench"}
   - {name: tracking+effort, tracking: 0.5, effort: 0.5, constraints: all, nodes: 51}
 
 # The one-step formulation (thesis ch. 3; formulation/step.py, docs/formulation.md "The one-step formulation"):
@@ -135,15 +138,15 @@ step:
   left_stages:
     # sec. 3.1.4: tracking alone (w1 = 1, w2 = w3 = 0) for the kinematic solution, then w1 = w2 = 0.4 and
     # w3 = 0.2 (position symmetry, eq. 3.5); the ground stage in between as in the stride's stages above
-    - {name: kinematic, tracking: 1.0, effort: 0.0, constraints: kinematic}
+    - {name: kinematic, tracking: 1.0, effort: 0.0, constraints: "contact_height,contact_velocity,contact_position,contact_roll"}
     - {name: ground, tracking: 0.4, effort: 0.4, symmetry: 0.2,
-       constraints: "contact_height,contact_velocity,contact_position,contact_roll,contact_order,unilateral,friction,zmp,flight_wrench"}
+       constraints: "contact_height,contact_velocity,contact_position,contact_roll,unilateral,friction,zmp,flight_wrench"}
     - {name: tracking+effort+symmetry, tracking: 0.4, effort: 0.4, symmetry: 0.2, constraints: all, nodes: 101}
   right_stages:
     # sec. 3.1.6: tracking alone, then w1 = w2 = 0.5
-    - {name: kinematic, tracking: 1.0, effort: 0.0, constraints: kinematic}
+    - {name: kinematic, tracking: 1.0, effort: 0.0, constraints: "contact_height,contact_velocity,contact_position,contact_roll"}
     - {name: ground, tracking: 0.5, effort: 0.5,
-       constraints: "contact_height,contact_velocity,contact_position,contact_roll,contact_order,unilateral,friction,zmp,flight_wrench"}
+       constraints: "contact_height,contact_velocity,contact_position,contact_roll,unilateral,friction,zmp,flight_wrench"}
     - {name: tracking+effort, tracking: 0.5, effort: 0.5, constraints: all, nodes: 101}
   # eq. 3.9 writes the left step's acceleration symmetry as an equality: 0. (The right step's accelerations at
   # the junctions are free, as in eq. 3.16: formulation/step.py says why.)

@@ -341,8 +341,9 @@ def test_a_loaded_foot_must_lie_flat_across_its_width(small_problem):
 
 
 def test_a_walking_stance_foot_keeps_its_unloaded_points_above_its_loaded_ones(small_problem):
-    """contact_order (walking's heel rocker): each row is one foot's height difference of two contact points; in a
-    stance phase an unloaded point may not be below a loaded one of the same foot. Jogging has no such bounds."""
+    """contact_order (walking's heel rocker, jogging's heel lowered after a fore-foot strike): each row is one foot's
+    height difference of two contact points; in a stance phase an unloaded point may not be below a loaded one of the
+    same foot. Only the last stage bounds them (config/solver.yaml)."""
     import pinocchio as pin
 
     from jog_prediction.formulation.stride import CONTACT_FRAMES, CONTACT_ORDER_PAIRS
@@ -351,7 +352,7 @@ def test_a_walking_stance_foot_keeps_its_unloaded_points_above_its_loaded_ones(s
     plan = make_gait_plan(gait="walk", speed_mps=0.8, step_length_m=0.5, foot_layout=FootLayout.from_model(human))
     ref = load_reference_stride(human)
     settings = small_problem.settings
-    assert settings.contact_order_gaits == ("walk",)
+    assert set(settings.contact_order_gaits) == {"walk", "jog"}
     walk = build_stride_problem(human, plan, plan_reference(ref, plan, settings), ref.tracked, settings)
     kin = walk.groups[1]
     sl = kin.rows.slice("contact_order")
@@ -369,8 +370,21 @@ def test_a_walking_stance_foot_keeps_its_unloaded_points_above_its_loaded_ones(s
         assert ub[0, k] == 0.0 and ub[1, k] == 0.0 and np.isinf(lb[0, k]) and np.isinf(lb[1, k])
         assert np.isinf(lb[2, k]) and np.isinf(ub[2, k])
     jog = small_problem.groups[1]
-    assert np.all(np.isinf(jog.lbg[jog.rows.slice("contact_order")]))
-    assert np.all(np.isinf(jog.ubg[jog.rows.slice("contact_order")]))
+    jlb, jub = jog.lbg[sl], jog.ubg[sl]
+    fore_foot = [k for k, t in enumerate(jog.times) if {n for n in small_problem.plan.contact_positions(t)
+                                                         if n.startswith("l_")} == {"l_midfoot", "l_toe"}]
+    assert fore_foot  # after the fore-foot strike, and before the toe-off
+    for k in fore_foot:  # heel - midfoot >= 0, heel - toe >= 0; midfoot - toe free (both loaded)
+        assert jlb[0, k] == 0.0 and jlb[1, k] == 0.0 and np.isinf(jub[0, k]) and np.isinf(jub[1, k])
+        assert np.isinf(jlb[2, k]) and np.isinf(jub[2, k])
+    # the stages before the last leave them free: bounded from the kinematic stage on, the straight stride's
+    # ground stage took 176 iterations instead of 91
+    *earlier, last = settings.stages
+    for stage in earlier:
+        lb, ub = small_problem.stage_bounds(stage.constraints)[1]
+        assert np.all(np.isinf(lb[sl])) and np.all(np.isinf(ub[sl])), stage.name
+    lb, ub = small_problem.stage_bounds(last.constraints)[1]
+    assert np.array_equal(lb[sl], jlb) and np.array_equal(ub[sl], jub)
 
 def test_torque_limit_scale_widens_only_the_torque_rows(small_problem):
     prob = small_problem
