@@ -188,11 +188,6 @@ curved:
     # with 3 % and 5 % the upper neck's bending and the upper spine's rotation peaked between nodes at 1.01x
     # their effort; with 8 % the ccw stride passed the audit at 0.965 of it (session 9)
     torque_margin: 0.08
-    # a node 1 ms after each transfer as well: after the 1.7 ms double support the new stance foot takes the whole
-    # needed wrench while its F_z is still ~0.1 BW, so its COP (moment / F_z) swings fast; with the straight
-    # stride's first node 2 ms after the transfer the ccw stride's right COP was 6.2 cm off its foot 0.7 ms after
-    # the left toe-off (session 11, with the contact_order rows for jogging)
-    transfer_refinement_s: [0.001, 0.002, 0.005, 0.01, 0.02]
 
 ipopt:
   tol: 1.0e-4                  # thesis used 1e-3 optimality and feasibility tolerances (SNOPT); tighter here

@@ -733,26 +733,6 @@ def test_curved_reference_follows_the_path(curved_problem):
     assert np.allclose(on[:, iy], [plan.heading_at(x) for x in t], atol=1e-12)
 
 
-def test_a_curved_stride_has_a_node_1_ms_after_each_transfer_and_the_straight_one_does_not():
-    """config/solver.yaml curved.formulation: after a transfer the new stance foot's COP (moment / a small F_z)
-    swings fast; the curves' ccw COP left its foot between the straight stride's first two nodes there."""
-    import dataclasses
-
-    from jog_msgs_py.task import load_task, thesis_task_path
-    from jog_prediction import pipeline
-
-    task = load_task(thesis_task_path())
-    small = dataclasses.replace(task.solver, control_points=9, nodes=5)
-    for path, has in (("ccw", True), ("straight", False)):
-        problem = pipeline._problem_for(dataclasses.replace(task, path=path, solver=small))[2]
-        assert isinstance(problem.settings.transfer_refinement_s, tuple)
-        T = problem.plan.duration_s
-        for start, end in problem.plan.double_support_intervals():
-            for t in (end + 0.001, (T + start - 0.001) if start == 0.0 else start - 0.001):
-                gap = np.min(np.abs(problem.node_times - t))
-                assert (gap < 1e-9) == has, f"{path}: nearest node {gap * 1e3:.3f} ms from t = {t:.4f} s"
-
-
 def test_the_support_region_turns_with_the_stance_foot(curved_problem, small_problem):
     plan = curved_problem.plan
     s = curved_problem.settings

@@ -117,8 +117,8 @@ class FormulationSettings:
         unknown_curved = set(curved) - {"formulation"}
         if unknown_curved:
             raise ValueError(f"config/solver.yaml: unknown curved settings {sorted(unknown_curved)}")
-        step_form = _hashable(dict(step.get("formulation", {}) or {}))
-        curved_form = _hashable(dict(curved.get("formulation", {}) or {}))
+        step_form = dict(step.get("formulation", {}) or {})
+        curved_form = dict(curved.get("formulation", {}) or {})
         known = {f.name for f in dataclasses.fields(cls)}
         for where, mapping in (("step", step_form), ("curved", curved_form)):
             bad = sorted(set(mapping) - known)
@@ -186,8 +186,3 @@ class FormulationSettings:
         if overrides:
             settings = dataclasses.replace(settings, **dict(overrides))
         return settings
-
-
-def _hashable(mapping: dict[str, Any]) -> dict[str, Any]:
-    """YAML lists as tuples (settings are frozen and hashed: the node functions are kept per settings)."""
-    return {k: tuple(v) if isinstance(v, list) else v for k, v in mapping.items()}
