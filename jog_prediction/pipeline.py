@@ -150,6 +150,11 @@ def _solve(problem: StrideProblem, progress: ProgressFn | None, max_time_s: floa
     return solve_stride(problem, progress, max_wall_time_s=max_time_s, warm=warm)
 
 
+def _steps_cached_start(left: str | None, right: str | None) -> str:
+    """One word when both steps agree ("used", "none": what the CLI and the node report on), else both."""
+    return left if left == right and left in ("used", "none") else f"left {left}, right {right}"
+
+
 def _store(cache: SolutionCache | None, problem: StrideProblem, solution: StrideSolution) -> None:
     if cache is not None and solution.final is not None:
         try:
@@ -187,7 +192,7 @@ def _predict_steps(task: JogTask, progress: ProgressFn | None, sample_rate_hz: f
         n_constraints=ls.n_constraints + rs.n_constraints,
         extra={"setup_s": ls.extra.get("setup_s", 0.0) + rs.extra.get("setup_s", 0.0),
                "nodes": ls.extra.get("nodes"), "nlp_variables": ls.extra.get("nlp_variables"),
-               "cached_start": f"left {ls.extra.get('cached_start')}, right {rs.extra.get('cached_start')}",
+               "cached_start": _steps_cached_start(ls.extra.get("cached_start"), rs.extra.get("cached_start")),
                "formulation": "step", "control_points_per_step": int(left.basis.n_ctrl),
                "left_step": {"objective_terms": ls.objective_terms, "iterations": ls.iterations,
                              "wall_time_s": ls.wall_time_s, "n_constraints": ls.n_constraints},

@@ -229,6 +229,9 @@ def test_the_step_solve_runs_both_steps_stages_and_joins_them_into_one_stride(st
     for stage in ("left step kinematic", "left step ground", "left step tracking+effort+symmetry",
                   "right step kinematic", "right step ground", "right step tracking+effort"):
         assert f"[{stage}] iteration" in stderr  # the progress of every stage, both steps
+    # the suite's store is empty: a cold step says nothing about cached solutions (it once reported that
+    # "the cached solution of this task did not converge: left none, right none")
+    assert "cached solution" not in stderr
     plan = make_gait_plan()
     assert rec.time_s[-1] == pytest.approx(plan.stride_time_s, abs=1e-9)  # one stride: two steps
     assert summary["n_variables"] == 2 * NDOF * per_step(load_task(thesis_task_path()).solver.control_points,

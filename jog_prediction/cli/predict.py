@@ -54,8 +54,10 @@ def main(argv: list[str] | None = None) -> int:
     if cached == "used":
         print("jog-predict: started from a cached solution of the same task (--no-cache solves from the reference)",
               file=sys.stderr)
-    elif cached != "none":
+    elif "failed" in cached:
         print(f"jog-predict: the cached solution of this task did not converge: {cached}", file=sys.stderr)
+    elif cached != "none":
+        print(f"jog-predict: cached solutions: {cached} (--no-cache solves from the reference)", file=sys.stderr)
     start_ns = time.time_ns()
     if not result.success:
         print(f"jog-predict: failed: {result.summary.message}", file=sys.stderr)
