@@ -188,6 +188,19 @@ curved:
     # with 3 % and 5 % the upper neck's bending and the upper spine's rotation peaked between nodes at 1.01x
     # their effort; with 8 % the ccw stride passed the audit at 0.965 of it (session 9)
     torque_margin: 0.08
+    # a node 1 ms after each transfer as well: after the 1.7 ms double support the new stance foot takes the whole
+    # needed wrench while its F_z is still ~0.1 BW, so its COP (moment / F_z) swings fast; with the straight
+    # stride's first node 2 ms after the transfer the ccw stride's right COP was 6.2 cm off its foot 0.7 ms after
+    # the left toe-off (session 11, with the contact_order rows for jogging)
+    transfer_refinement_s: [0.001, 0.002, 0.005, 0.01, 0.02]
+  # The stride's stages with the last on 71 nodes (10 ms apart, 51: 14 ms): with the 1 ms node alone the cw
+  # stride's upper spine rotation peaked between two 14 ms nodes at 1.05x its effort (session 11); with both
+  # cw and ccw pass the audit (COP 4.5-4.6 of 5 cm, effort 0.96 of 1)
+  stages:
+  - {name: kinematic, tracking: 1.0, effort: 0.0, constraints: "contact_height,contact_velocity,contact_position,contact_roll"}
+  - {name: ground, tracking: 0.5, effort: 0.5,
+     constraints: "contact_height,contact_velocity,contact_position,contact_roll,unilateral,friction,zmp,flight_wrench"}
+  - {name: tracking+effort, tracking: 0.5, effort: 0.5, constraints: all, nodes: 71}
 
 ipopt:
   tol: 1.0e-4                  # thesis used 1e-3 optimality and feasibility tolerances (SNOPT); tighter here

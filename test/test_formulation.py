@@ -733,6 +733,27 @@ def test_curved_reference_follows_the_path(curved_problem):
     assert np.allclose(on[:, iy], [plan.heading_at(x) for x in t], atol=1e-12)
 
 
+def test_a_curved_stride_has_a_node_1_ms_after_each_transfer_and_a_denser_last_stage():
+    """config/solver.yaml curved.formulation: after a transfer the new stance foot's COP (moment / a small F_z)
+    swings fast; the curves' ccw COP left its foot between the straight stride's first two nodes there."""
+    import dataclasses
+
+    from jog_msgs_py.task import load_task, thesis_task_path
+    from jog_prediction import pipeline
+
+    task = load_task(thesis_task_path())
+    small = dataclasses.replace(task.solver, control_points=9, nodes=5)
+    for path, has in (("ccw", True), ("straight", False)):
+        problem = pipeline._problem_for(dataclasses.replace(task, path=path, solver=small))[2]
+        assert isinstance(problem.settings.transfer_refinement_s, tuple)
+        assert problem.settings.stages[-1].nodes == (71 if has else 51)  # the curves' last stage: 10 ms apart
+        T = problem.plan.duration_s
+        for start, end in problem.plan.double_support_intervals():
+            for t in (end + 0.001, (T + start - 0.001) if start == 0.0 else start - 0.001):
+                gap = np.min(np.abs(problem.node_times - t))
+                assert (gap < 1e-9) == has, f"{path}: nearest node {gap * 1e3:.3f} ms from t = {t:.4f} s"
+
+
 def test_the_support_region_turns_with_the_stance_foot(curved_problem, small_problem):
     plan = curved_problem.plan
     s = curved_problem.settings
@@ -757,8 +778,10 @@ def test_a_stride_on_a_curve_uses_the_curved_formulation_settings(tmp_path):
     from jog_prediction.resources import config_path
 
     cfg = yaml.safe_load(open(config_path("solver.yaml")))
-    curved = cfg["curved"]["formulation"]
-    assert curved and dict(FormulationSettings.load().curved_formulation) == curved
+    curved = {k: tuple(v) if isinstance(v, list) else v for k, v in cfg["curved"]["formulation"].items()}
+    loaded = dict(FormulationSettings.load().curved_formulation)
+    curved_stages = loaded.pop("stages")
+    assert curved and loaded == curved
     task = load_task(thesis_task_path())
     task = dataclasses.replace(task, solver=dataclasses.replace(task.solver, control_points=9, nodes=5))
     straight = pipeline._problem_for(task)[2].settings
@@ -766,7 +789,9 @@ def test_a_stride_on_a_curve_uses_the_curved_formulation_settings(tmp_path):
     for path in ("cw", "ccw"):
         s = pipeline._problem_for(dataclasses.replace(task, path=path))[2].settings
         assert {k: getattr(s, k) for k in curved} == curved
-        assert s.stages == straight.stages and s.nodes == straight.nodes
+        assert s.stages == curved_stages and s.nodes == straight.nodes
+        assert [(st.name, st.constraints) for st in s.stages] == [(st.name, st.constraints) for st in straight.stages]
+        assert s.stages[-1].nodes == 71 and straight.stages[-1].nodes == 51
     cfg["curved"]["formulation"]["torque_margn"] = 0.05
     path = tmp_path / "solver.yaml"
     path.write_text(yaml.safe_dump(cfg))

@@ -114,11 +114,14 @@ class FormulationSettings:
         if unknown_step:
             raise ValueError(f"config/solver.yaml: unknown step settings {sorted(unknown_step)}")
         curved = dict(cfg.get("curved", {}) or {})
-        unknown_curved = set(curved) - {"formulation"}
+        unknown_curved = set(curved) - {"formulation", "stages"}
         if unknown_curved:
             raise ValueError(f"config/solver.yaml: unknown curved settings {sorted(unknown_curved)}")
         step_form = dict(step.get("formulation", {}) or {})
-        curved_form = dict(curved.get("formulation", {}) or {})
+        curved_form = {k: tuple(v) if isinstance(v, list) else v
+                       for k, v in dict(curved.get("formulation", {}) or {}).items()}
+        if curved.get("stages"):
+            curved_form["stages"] = stage_list(curved["stages"])
         known = {f.name for f in dataclasses.fields(cls)}
         for where, mapping in (("step", step_form), ("curved", curved_form)):
             bad = sorted(set(mapping) - known)
