@@ -107,6 +107,15 @@ formulation:
   # regularised it by 1e2-1e3 and took steps of ~1e-3 (the ground stage from the kinematic solution: infeasibility
   # 6.6 -> 6.2 in 40 iterations, 316 in all); with gauss_newton the same start reached 1e-4 in ~60 iterations.
   effort_hessian: gauss_newton
+  # A task solved from a cached solution (of itself, or of the same problem with other loads) runs the last stage
+  # alone from there, near a solution already, where the exact Hessian's Newton steps converge and the Gauss-Newton
+  # ones did not always: the cw stride with a 40 lb backpack from the unloaded one's solution was feasible after
+  # ~170 iterations and then cycled (dual infeasibility 1e-3 to 0.6) until max_iter 1,000 (928 s); with "exact" it
+  # converged in 125 (152 s, audit 14/14). The straight stride's 40 lb from unloaded: 63 iterations, 58.9 s exact;
+  # 59, 48.5 s (to the acceptable level) Gauss-Newton (session 12). Past cached_start_max_iter the full staged
+  # solve from the reference takes over (assumption: 300, over twice the most a converging cached start took).
+  cached_start_effort_hessian: exact
+  cached_start_max_iter: 300
 
 stages:
   # thesis sec. 4.1.4: stage 1 tracking only (w1 = 1) gives a kinematic solution; stage 2 starts from it

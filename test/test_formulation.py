@@ -798,3 +798,35 @@ def test_a_stride_on_a_curve_uses_the_curved_formulation_settings(tmp_path):
     with pytest.raises(ValueError, match="curved.formulation: unknown formulation settings \\['torque_margn'\\]"):
         FormulationSettings.load(str(path))
 
+
+
+def test_a_start_from_a_cached_solution_uses_its_own_effort_hessian_and_iteration_limit(small_problem, tmp_path):
+    """config/solver.yaml: the last stage from a cached solution with the exact effort Hessian (the Gauss-Newton one
+    cycled there) and at most cached_start_max_iter iterations before the full staged solve takes over."""
+    import yaml
+
+    from jog_prediction.resources import config_path
+    from jog_prediction.solver.ipopt import _for_cached_start
+
+    settings = FormulationSettings.load()
+    assert (settings.effort_hessian, settings.cached_start_effort_hessian) == ("gauss_newton", "exact")
+    gn = _with_effort_hessian(small_problem, "gauss_newton")
+    cached = _for_cached_start(gn)
+    assert cached.settings.effort_hessian == "exact"
+    limit = dict(cached.settings.ipopt)["max_iter"]
+    assert limit == min(settings.cached_start_max_iter, dict(gn.settings.ipopt)["max_iter"]) < 1000
+    # the rest of the problem is the same: the cached point fits it
+    assert StrideNLP(cached).nx == StrideNLP(gn).nx and cached.x0 is gn.x0
+    # the dynamic group's effort curvature: J'J in numpy for the staged solve, the SX Hessian's for a cached start
+    assert any(gr.numeric_gauss_newton for gr in StrideNLP(gn).groups)
+    assert not any(gr.numeric_gauss_newton for gr in StrideNLP(cached).groups)
+    cfg = yaml.safe_load(config_path("solver.yaml").read_text())
+    for key, bad, match in (("cached_start_effort_hessian", "newton", "cached_start_effort_hessian"),
+                            ("cached_start_max_iter", 0, "cached_start_max_iter"),
+                            ("cached_start_max_iter", 2.5, "cached_start_max_iter")):
+        cfg["formulation"][key] = bad
+        path = tmp_path / "solver.yaml"
+        path.write_text(yaml.safe_dump(cfg))
+        with pytest.raises(ValueError, match=match):
+            FormulationSettings.load(str(path))
+        cfg = yaml.safe_load(config_path("solver.yaml").read_text())

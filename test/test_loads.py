@@ -13,6 +13,7 @@ import pytest
 
 from jog_prediction.analysis.audit import audit_motion
 from jog_prediction.bag import read_motion
+from jog_prediction.formulation.settings import FormulationSettings
 from solves import solve_thesis_task
 
 BACKPACK_40LB_KG = 18.14
@@ -26,8 +27,11 @@ def loaded(solved, tmp_path_factory):
 
 
 def test_the_loaded_task_starts_from_the_unloaded_solution_and_passes_the_audit(loaded):
-    _, motion, stderr = loaded
+    summary, motion, stderr = loaded
     assert "from the cached solution with backpack 0 kg, left hand 0 kg" in stderr
+    # it converged from there: no fall-back to the full staged solve (config/solver.yaml, cached_start_max_iter)
+    assert "did not converge" not in stderr and "[kinematic]" not in stderr
+    assert summary["iterations"] <= FormulationSettings.load().cached_start_max_iter
     report = audit_motion(motion, periodicity="stride")
     assert report.passed, report.text()
 

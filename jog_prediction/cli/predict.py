@@ -52,8 +52,8 @@ def main(argv: list[str] | None = None) -> int:
     result = predict(task, progress, cache=not args.no_cache)
     cached = result.summary.extra.get("cached_start", "none")
     if cached == "used":
-        print("jog-predict: started from a cached solution of the same task (--no-cache solves from the reference)",
-              file=sys.stderr)
+        # of this task, or of the same problem with other loads (the stage's name says which)
+        print("jog-predict: started from a cached solution (--no-cache solves from the reference)", file=sys.stderr)
     elif "failed" in cached:
         print(f"jog-predict: the cached solution of this task did not converge: {cached}", file=sys.stderr)
     elif cached != "none":

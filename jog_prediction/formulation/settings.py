@@ -66,6 +66,10 @@ class FormulationSettings:
     # "exact": the Lagrangian Hessian of the effort term with the torques' second derivatives; "gauss_newton":
     # 2 J_tau' J_tau only (config/solver.yaml says why)
     effort_hessian: str = "exact"
+    # The same choice for a last stage started from a cached solution (solver/solution_cache.py), which is near a
+    # solution already; and the most IPOPT iterations it may take before the full staged solve takes over
+    cached_start_effort_hessian: str = "exact"
+    cached_start_max_iter: int = 1000
     # The one-step formulation (thesis ch. 3): the stages of its left step and of its right step (their nodes
     # counted per stride, like ``nodes``: a step takes half), and the acceleration slack of its boundary rows
     step_left_stages: tuple[StageSettings, ...] = ()
@@ -152,9 +156,13 @@ class FormulationSettings:
         if kwargs.get("reference_time_alignment", "events") not in ("events", "uniform"):
             raise ValueError("config/solver.yaml: reference_time_alignment must be 'events' or 'uniform', got "
                              f"{kwargs['reference_time_alignment']!r}")
-        if kwargs.get("effort_hessian", "exact") not in ("exact", "gauss_newton"):
-            raise ValueError("config/solver.yaml: effort_hessian must be 'exact' or 'gauss_newton', got "
-                             f"{kwargs['effort_hessian']!r}")
+        for key in ("effort_hessian", "cached_start_effort_hessian"):
+            if kwargs.get(key, "exact") not in ("exact", "gauss_newton"):
+                raise ValueError(f"config/solver.yaml: {key} must be 'exact' or 'gauss_newton', got {kwargs[key]!r}")
+        if "cached_start_max_iter" in kwargs:
+            if not (isinstance(kwargs["cached_start_max_iter"], int) and kwargs["cached_start_max_iter"] >= 1):
+                raise ValueError("config/solver.yaml: cached_start_max_iter must be an integer >= 1, got "
+                                 f"{kwargs['cached_start_max_iter']!r}")
         for key in ("vertical_load_peak_window", "fore_aft_switch_window"):
             if key not in kwargs:
                 continue

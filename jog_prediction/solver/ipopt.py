@@ -126,6 +126,20 @@ def _instance(problem: StrideProblem, budget: float, report, rows: np.ndarray | 
 FROM_CACHE = " (from a cached solution)"
 
 
+def _for_cached_start(problem: StrideProblem) -> StrideProblem:
+    """``problem`` as its last stage solves it from a cached solution. The Gauss-Newton effort Hessian that
+    carries the staged solve from the reference lost its way there: the cw stride with a 40 lb backpack from the
+    unloaded one's solution was feasible at iteration ~170 and then cycled (dual infeasibility 1e-3 to 0.6) until
+    IPOPT's max_iter of 1,000 (928 s); with the exact Hessian, from the same start, it converged in 125
+    iterations (config/solver.yaml, cached_start_effort_hessian). A start that does not converge within
+    ``cached_start_max_iter`` gives way to the full staged solve."""
+    s = problem.settings
+    ipopt = dict(s.ipopt)
+    ipopt["max_iter"] = min(int(ipopt.get("max_iter", 3000)), int(s.cached_start_max_iter))
+    return dataclasses.replace(problem, settings=dataclasses.replace(
+        s, effort_hessian=s.cached_start_effort_hessian, ipopt=tuple(sorted(ipopt.items()))))
+
+
 _ipopt_loaded = False
 
 
@@ -173,18 +187,22 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
         state["cancelled"] = state.get("cancelled", False) or stop
         return stop
 
-    variants: dict[int, StrideProblem] = {}
-    instances: dict[tuple[int, bytes], _Instance] = {}
+    variants: dict[tuple[int, bool], StrideProblem] = {}
+    instances: dict[tuple[int, bool, bytes], _Instance] = {}
 
-    def instance_for(st) -> _Instance:
-        """The solver for a stage: its time grid, and only the rows it bounds."""
+    def instance_for(st, cached: bool = False) -> _Instance:
+        """The solver for a stage: its time grid, and only the rows it bounds; ``cached``: for a start from a
+        cached solution (its own effort Hessian and iteration limit)."""
         n = int(st.nodes or problem.settings.nodes)
-        if n not in variants:
-            variants[n] = problem if n == problem.settings.nodes else with_nodes(problem, n)
-        rows = StrideNLP.bounded_rows(variants[n], st.constraints, st.torque_limit_scale)
-        key = (n, rows.tobytes())
+        if (n, cached) not in variants:
+            variant = problem if n == problem.settings.nodes else with_nodes(problem, n)
+            if cached:
+                variant = _for_cached_start(variant)
+            variants[n, cached] = variant
+        rows = StrideNLP.bounded_rows(variants[n, cached], st.constraints, st.torque_limit_scale)
+        key = (n, cached, rows.tobytes())
         if key not in instances:
-            instances[key] = _instance(variants[n], budget, report, rows)
+            instances[key] = _instance(variants[n, cached], budget, report, rows)
         return instances[key]
 
     if not problem.settings.stages:
@@ -192,12 +210,12 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
     stage_list = tuple(problem.settings.stages)
     start: WarmStart | None = None
     if warm is not None:
-        last = instance_for(stage_list[-1])
+        last = instance_for(stage_list[-1], cached=True)
         if (warm.x.size, warm.lam_x.size, warm.lam_g.size) == (last.nlp.nx, last.nlp.nx, last.nlp.ng_full):
             suffix = FROM_CACHE if not warm.origin else f" (from the cached solution with {warm.origin})"
             stage_list = (dataclasses.replace(stage_list[-1], name=stage_list[-1].name + suffix),)
             start = warm
-    inst = instance_for(stage_list[0])
+    inst = instance_for(stage_list[0], cached=start is not None)
     setup_s = time.perf_counter() - t_setup
     # The time limit counts the solve, as before per-grid set-ups existed: building the first problem's
     # derivatives is set-up (reported as setup_s); later grids' set-ups count toward the limit.
@@ -219,7 +237,7 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
             break
         state["stage"] = st.name
         t_inst = time.perf_counter()
-        inst = instance_for(st)
+        inst = instance_for(st, cached=start is not None)
         setup_s += time.perf_counter() - t_inst
         cb = inst.callback
         cb.iteration = 0

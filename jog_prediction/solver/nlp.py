@@ -146,7 +146,8 @@ class _NodeFunctions:
 # its time grid: the stages of a solve share them, and so do later solves of a problem whose node functions
 # came from the same model (formulation/stride.py keeps those), e.g. every task of the node's default subject.
 # Building them took ~0.5 s per group function.
-_BUILT: ObjectCache[_NodeFunctions] = ObjectCache(kept=4)  # two models' dynamic and kinematic groups
+_BUILT: ObjectCache[_NodeFunctions] = ObjectCache(kept=6)  # two models' dynamic and kinematic groups, and one
+# model's dynamic group with the other effort Hessian (a start from a cached solution: solver/ipopt.py)
 
 
 def _node_functions_of(group, gauss_newton_effort: bool) -> _NodeFunctions:
