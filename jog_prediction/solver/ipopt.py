@@ -124,6 +124,7 @@ def _instance(problem: StrideProblem, budget: float, report, rows: np.ndarray | 
 
 
 FROM_CACHE = " (from a cached solution)"
+EXACT_CONTINUATION = " (exact Hessian, from its last iterate)"
 
 
 def _for_cached_start(problem: StrideProblem) -> StrideProblem:
@@ -229,6 +230,7 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
     previous_weights: tuple[float, float, float] | None = None
     stages: list[SolveStage] = []
     stage_x: list[np.ndarray] = []
+    completed = 0  # stages that converged (a stage continued with the exact Hessian counts once)
     message = ""
     for k, st in enumerate(stage_list):
         remaining = budget - (time.perf_counter() - t_start)
@@ -286,6 +288,35 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
         stages.append(SolveStage(st.name, stage_weights, ok, status,
                                  int(stats.get("iter_count", 0)), time.perf_counter() - t0,
                                  float(sol["f"]), viol))
+        if (status == "Maximum_Iterations_Exceeded" and start is None
+                and problem.settings.effort_hessian != problem.settings.cached_start_effort_hessian
+                and not (state.get("timed_out") or state.get("cancelled"))):
+            # The Gauss-Newton Hessian can cycle near a solution (dual infeasibility up and down for hundreds of
+            # iterations, feasible): go on from the last primal-dual iterate as a cached start does, with the
+            # exact Hessian (config/solver.yaml, cached_start_effort_hessian), at most cached_start_max_iter.
+            cont = instance_for(st, cached=True)
+            name = st.name + EXACT_CONTINUATION
+            state["stage"] = name
+            cont.callback.iteration = 0
+            cont.callback.lbg, cont.callback.ubg = lbg_s, ubg_s
+            t1 = time.perf_counter()
+            run = cont.warm
+            sol = run(x0=x_full, p=list(weights), lbx=lbx, ubx=ubx, lbg=lbg_s, ubg=ubg_s, lam_x0=lam_x,
+                      lam_g0=lam_g_full[cont.nlp.kept])
+            stats = run.stats()
+            x_full = np.array(sol["x"]).ravel()
+            x = x_full[:nlp.n_ctrl_vars].copy()
+            lam_x = np.array(sol["lam_x"]).ravel()
+            lam_g_full = cont.nlp.full_multipliers(np.array(sol["lam_g"]).ravel())
+            stage_x[-1] = x.copy()
+            gval = np.array(sol["g"]).ravel()
+            viol = float(np.max(np.concatenate([[0.0], lbg_s - gval, gval - ubg_s])))
+            status = str(stats.get("return_status", "unknown"))
+            ok = status in _SUCCESS
+            stages.append(SolveStage(name, stage_weights, ok, status, int(stats.get("iter_count", 0)),
+                                     time.perf_counter() - t1, float(sol["f"]), viol))
+        if ok:
+            completed += 1
         if not ok and start is not None and not (state.get("timed_out") or state.get("cancelled")):
             # the cached start did not converge here: solve from the beginning in the time that is left
             left = budget - (time.perf_counter() - t_start)
@@ -300,7 +331,7 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
                 status = f"time limit of {budget:.0f} s reached ({status})"
             elif state.get("cancelled"):
                 status = f"cancelled ({status})"
-            message = f"stage {st.name}: IPOPT {status} after {stats.get('iter_count', 0)} iterations " \
+            message = f"stage {stages[-1].name}: IPOPT {status} after {stages[-1].iterations} iterations " \
                       f"(constraint violation {viol:.3g})"
             break
     f1, f2 = inst.nlp.objective_terms(inst.nlp.lift(x))
@@ -308,7 +339,7 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
     f3 = inst.nlp.symmetry_term(x)
     if f3 is not None:
         terms["symmetry"] = f3
-    success = len(stages) == len(stage_list) and all(s.success for s in stages)
+    success = completed == len(stage_list)
     summary = SolveSummary(
         task_id="",
         success=success,

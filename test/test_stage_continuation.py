@@ -1,0 +1,53 @@
+"""A stage that reaches IPOPT's max_iter with the Gauss-Newton effort Hessian goes on from its last primal-dual
+iterate with the exact one (solver/ipopt.py, config/solver.yaml cached_start_effort_hessian): real IPOPT runs of a
+small problem, stopped by tiny iteration limits."""
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from jog_prediction.formulation.settings import FormulationSettings, StageSettings
+from jog_prediction.formulation.stride import build_stride_problem, plan_reference
+from jog_prediction.gait.feet import FootLayout
+from jog_prediction.gait.plan import make_gait_plan
+from jog_prediction.model import build_human_model
+from jog_prediction.reference import load_reference_stride
+from jog_prediction.solver.ipopt import EXACT_CONTINUATION, solve_stride
+
+GROUND = "contact_height,contact_velocity,contact_position,contact_roll,unilateral,friction,zmp,flight_wrench"
+
+
+def _problem(effort_hessian: str, max_iter: int, cached_max_iter: int):
+    human = build_human_model()
+    plan = make_gait_plan(foot_layout=FootLayout.from_model(human))
+    ref = load_reference_stride(human)
+    settings = FormulationSettings.load(overrides={"nodes": 4, "control_points": 9, "kinematic_rate_hz": 50.0})
+    ipopt = dict(settings.ipopt) | {"max_iter": max_iter}
+    settings = dataclasses.replace(settings, stages=(StageSettings("ground", 0.5, 0.5, GROUND),),
+                                   effort_hessian=effort_hessian, cached_start_max_iter=cached_max_iter,
+                                   ipopt=tuple(sorted(ipopt.items())))
+    return build_stride_problem(human, plan, plan_reference(ref, plan, settings), ref.tracked, settings)
+
+
+@pytest.mark.parametrize("effort_hessian", ["gauss_newton", "exact"])
+def test_a_stage_at_max_iter_goes_on_with_the_exact_hessian_from_its_last_iterate(effort_hessian):
+    seen = []
+    sol = solve_stride(_problem(effort_hessian, max_iter=3, cached_max_iter=2),
+                       lambda p: seen.append((p.stage, p.iteration, p.objective)))
+    stages = sol.summary.stages
+    assert stages[0].name == "ground" and stages[0].return_status == "Maximum_Iterations_Exceeded"
+    assert stages[0].iterations == 3
+    assert not sol.summary.success and sol.final is None
+    if effort_hessian == "exact":  # nothing to switch to: the stage's failure stands
+        assert len(stages) == 1 and sol.summary.message.startswith("stage ground: IPOPT Maximum_Iterations_Exceeded")
+        return
+    assert [s.name for s in stages] == ["ground", "ground" + EXACT_CONTINUATION]
+    assert stages[1].iterations == 2 and stages[1].return_status == "Maximum_Iterations_Exceeded"
+    assert sol.summary.iterations == 5
+    assert sol.summary.message.startswith(f"stage ground{EXACT_CONTINUATION}: IPOPT Maximum_Iterations_Exceeded")
+    # the continuation starts where the stage stopped: its first reported objective is the stage's last one
+    first = [o for st, it, o in seen if st == "ground" + EXACT_CONTINUATION and it == 0]
+    assert first and first[0] == pytest.approx(stages[0].objective, rel=1e-9, abs=1e-12)
+    # and the progress names it, for the command line and the node's feedback
+    assert {st for st, _, _ in seen} == {"ground", "ground" + EXACT_CONTINUATION}
