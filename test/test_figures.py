@@ -112,3 +112,25 @@ def test_the_grf_toward_the_turn_centre_is_measured_from_each_foot(motions):
     ahead = motion_metrics(dataclasses.replace(m, stride_turn=StrideTurn(0.9, (100.0, 0.0))))["toward_turn_centre"]
     assert ahead["left"]["min_bw"] == pytest.approx(-0.2, abs=0.01)
     assert ahead["left"]["fraction_toward"] == pytest.approx(0.5, abs=0.1)  # 41 samples, zeros at the ends
+
+
+def test_the_spine_posture_sums_the_four_levels_and_reads_the_bend_toward_a_turn_centre(motions):
+    """Flexion + forward (the model's ExtensionFlexion is + for extension), lateral bend + to the left; on a cw curve
+    (the centre on the right) a bend to the right is toward the centre."""
+    from jog_prediction.motion import StrideTurn
+
+    m = motions[0]
+    q = np.array(m.q, dtype=float)
+    for level in ("SpineLow", "SpineMidLow", "SpineMidHigh", "SpineHigh"):
+        q[:, m.dof_names.index(f"{level}_ExtensionFlexion")] = -0.1
+        q[:, m.dof_names.index(f"{level}_LeftRightBend")] = np.linspace(-0.1, 0.0, len(q))
+    bent = dataclasses.replace(m, q=q)
+    spine = motion_metrics(bent)["spine"]
+    assert spine["flexion_mean_deg"] == pytest.approx(4 * np.degrees(0.1))
+    assert spine["flexion_max_deg"] == pytest.approx(4 * np.degrees(0.1))
+    assert spine["lateral_bend_mean_deg"] == pytest.approx(-2 * np.degrees(0.1))
+    assert spine["lateral_bend_peak_abs_deg"] == pytest.approx(4 * np.degrees(0.1))
+    assert "lateral_bend_toward_centre_mean_deg" not in spine  # a straight stride
+    for turn, toward in ((-0.9, 2.0), (0.9, -2.0)):  # cw, ccw
+        spine = motion_metrics(dataclasses.replace(bent, stride_turn=StrideTurn(turn, (0.0, 1.5 * np.sign(turn)))))
+        assert spine["spine"]["lateral_bend_toward_centre_mean_deg"] == pytest.approx(toward * np.degrees(0.1))

@@ -28,6 +28,7 @@ FLEXION_DOFS = {
     "ankle": "Ankle_DorsiPlantarFlexion",
 }
 SIDES = {"left": "Left", "right": "Right"}
+SPINE_LEVELS = ("SpineLow", "SpineMidLow", "SpineMidHigh", "SpineHigh")
 LOAD_LINKS = {"backpack": "backpack", "left_hand": "left_hand_load"}  # load name -> URDF link (model/builder.py)
 SOLVE_KEYS = ("success", "message", "objective_terms", "constraint_violation", "iterations", "solve_time_s")
 
@@ -147,6 +148,26 @@ def toward_turn_centre(motion: Any, centre_xy: Sequence[float], bw: float) -> di
     return out
 
 
+def spine_posture(motion: Any) -> dict[str, Any] | None:
+    """The trunk's bend over the pelvis: each of flexion and lateral bend summed over the four spine levels, in
+    degrees (the thesis's load studies speak of "spine bending"; a curve's lean can come from the spine as well
+    as from the whole body). Flexion + forward (the model's ExtensionFlexion is + for extension); lateral bend
+    + to the left; on a curve also its mean toward the turn centre (+ toward it). None without the spine DOFs."""
+    idx = {n: i for i, n in enumerate(motion.dof_names)}
+    names = {m: [f"{lv}_{m}" for lv in SPINE_LEVELS] for m in ("ExtensionFlexion", "LeftRightBend")}
+    if any(n not in idx for ns in names.values() for n in ns):
+        return None
+    q = np.degrees(np.asarray(motion.q, dtype=float))
+    flexion = -q[:, [idx[n] for n in names["ExtensionFlexion"]]].sum(axis=1)
+    bend = q[:, [idx[n] for n in names["LeftRightBend"]]].sum(axis=1)
+    out: dict[str, Any] = {"flexion_mean_deg": flexion.mean(), "flexion_max_deg": flexion.max(),
+                           "lateral_bend_mean_deg": bend.mean(), "lateral_bend_peak_abs_deg": np.abs(bend).max()}
+    turn = getattr(motion, "stride_turn", None)
+    if turn is not None and turn.heading_change_rad != 0.0:  # ccw: the centre on the left
+        out["lateral_bend_toward_centre_mean_deg"] = bend.mean() * np.sign(turn.heading_change_rad)
+    return out
+
+
 def motion_metrics(motion: Motion) -> dict[str, Any]:
     """GRF peaks (BW), stance fractions, hip/knee/ankle flexion ranges (deg) and peak torques, solve figures.
 
@@ -195,6 +216,9 @@ def motion_metrics(motion: Motion) -> dict[str, Any]:
                            "peak_abs_nm_per_kg": peak / mass_kg}
     out["range_of_motion"] = rom
     out["peak_torque"] = torque
+    spine = spine_posture(motion)
+    if spine is not None:
+        out["spine"] = spine
 
     s = getattr(motion, "summary", None)
     if s is not None:
@@ -252,6 +276,12 @@ TABLE_ROWS: tuple[tuple[str, str, str, str, str, float], ...] = (
      "both feet, mean over the stride", "BW", ".3f", 1.0),
     *[("range of motion", f"range_of_motion.{s}_{j}.range_deg", f"{s} {j} range", "deg", ".1f", 1.0)
       for s, j in _JOINT_ROWS],
+    ("spine (four levels summed)", "spine.flexion_mean_deg", "flexion, mean over the stride (+ forward)", "deg",
+     ".1f", 1.0),
+    ("spine (four levels summed)", "spine.flexion_max_deg", "flexion, most", "deg", ".1f", 1.0),
+    ("spine (four levels summed)", "spine.lateral_bend_mean_deg", "lateral bend, mean (+ left)", "deg", ".1f", 1.0),
+    ("spine (four levels summed)", "spine.lateral_bend_toward_centre_mean_deg",
+     "lateral bend toward the turn centre, mean (curves)", "deg", ".1f", 1.0),
     *[("peak joint torque", f"peak_torque.{s}_{j}.peak_abs_nm", f"{s} {j} peak |torque|", "N*m", ".1f", 1.0)
       for s, j in _JOINT_ROWS],
     *[("peak joint torque per kg of body mass", f"peak_torque.{s}_{j}.peak_abs_nm_per_kg",
