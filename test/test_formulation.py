@@ -830,3 +830,31 @@ def test_a_start_from_a_cached_solution_uses_its_own_effort_hessian_and_iteratio
         with pytest.raises(ValueError, match=match):
             FormulationSettings.load(str(path))
         cfg = yaml.safe_load(config_path("solver.yaml").read_text())
+
+
+def test_the_turn_lean_rolls_the_curved_reference_pelvis_toward_the_centre():
+    """reference_turn_lean: GR3 + atan(v^2 / (g R)) on cw (+ roll about the forward axis tilts the body to the
+    right, where the cw centre is), - on ccw; nothing else changes, and nothing on the straight path."""
+    import dataclasses
+
+    from jog_prediction.formulation.stride import turn_lean_rad
+    from jog_prediction.model.joints import DOF_INDEX
+
+    human = build_human_model()
+    ref = load_reference_stride(human)
+    base = FormulationSettings.load()
+    assert base.reference_turn_lean is False  # the default: the trial's upright pelvis (docs/formulation.md)
+    t = np.linspace(0.0, 0.7, 15)
+    for path, sign in (("cw", 1.0), ("ccw", -1.0), ("straight", 0.0)):
+        kw = {} if path == "straight" else {"path": path, "radius_m": 1.5}
+        plan = make_gait_plan(foot_layout=FootLayout.from_model(human), **kw)
+        lean = turn_lean_rad(plan)
+        assert lean == pytest.approx(0.0 if path == "straight" else np.arctan(2.0 ** 2 / (9.81 * 1.5)))
+        upright = np.asarray(plan_reference(ref, plan, base)(t))
+        leaned = np.asarray(plan_reference(ref, plan, dataclasses.replace(base, reference_turn_lean=True))(t))
+        assert upright.shape == (t.size, NDOF)
+        d = leaned - upright
+        gr3 = DOF_INDEX["GR3"]
+        assert np.allclose(d[:, gr3], sign * lean, rtol=0, atol=1e-12)
+        d[:, gr3] = 0.0
+        assert np.abs(d).max() == 0.0

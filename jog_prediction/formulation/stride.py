@@ -34,6 +34,7 @@ from typing import Callable, Sequence
 
 import casadi as ca
 import numpy as np
+import yaml
 
 from ..dynamics.symbolic import SymbolicModel
 from ..gait.plan import GaitPlan
@@ -631,15 +632,31 @@ def plan_reference(reference, plan: GaitPlan, settings: FormulationSettings) -> 
                                            alignment=alignment)
     if s0:
         raise ValueError("the one-step formulation's right step is planned on the straight path only")
+    lean = turn_lean_rad(plan) if settings.reference_turn_lean else 0.0
     return lambda t: _bend_along_path(reference.at_time(t, T, v, gt1_offset_m=x0, keep_surge=keep,
-                                                        alignment=alignment), plan)
+                                                        alignment=alignment), plan, lean)
 
 
-def _bend_along_path(q: np.ndarray, plan: GaitPlan) -> np.ndarray:
+def turn_lean_rad(plan: GaitPlan) -> float:
+    """The lean into a turn of a point mass running the plan's circle at its speed: atan(v^2 / (g R)) (the ground
+    force through the centre of mass balances gravity and the centripetal force; 15.2 deg at 2 m/s, R = 1.5 m).
+    0 on the straight path."""
+    if plan.turn == 0:
+        return 0.0
+    from ..resources import config_path, read_parsed
+
+    g = read_parsed(config_path("model_geometry.yaml"), yaml.safe_load, "yaml")["reference"]["gravity_mps2"]
+    g = float(g["value"] if isinstance(g, dict) else g)
+    return float(np.arctan(plan.speed_mps ** 2 / (g * plan.radius_m)))
+
+
+def _bend_along_path(q: np.ndarray, plan: GaitPlan, lean_rad: float = 0.0) -> np.ndarray:
     """The straight reference q (GT1: distance along the path, GT2: lateral sway, GR1: yaw relative to the
-    path) on the plan's circle: world GT1, GT2, GR1 (see plan_reference)."""
+    path) on the plan's circle: world GT1, GT2, GR1 (see plan_reference); ``lean_rad``: the pelvis's roll GR3
+    toward the turn centre added (+ about the forward axis tilts it to the right, the cw centre's side)."""
     q = np.array(q, dtype=float, copy=True)
     i1, i2, iy = DOF_INDEX["GT1"], DOF_INDEX["GT2"], DOF_INDEX["GR1"]
+    q[..., DOF_INDEX["GR3"]] -= plan.turn * lean_rad
     s, lateral = q[..., i1], q[..., i2]
     heading = plan.heading_rad + plan.turn * s / plan.radius_m
     c = np.asarray(plan.turn_centre_xy_m, dtype=float)
