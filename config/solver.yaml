@@ -113,9 +113,11 @@ formulation:
   # ~170 iterations and then cycled (dual infeasibility 1e-3 to 0.6) until max_iter 1,000 (928 s); with "exact" it
   # converged in 125 (152 s, audit 14/14). The straight stride's 40 lb from unloaded: 63 iterations, 58.9 s exact;
   # 59, 48.5 s (to the acceptable level) Gauss-Newton (session 12). Past cached_start_max_iter the full staged
-  # solve from the reference takes over (assumption: 300, over twice the most a converging cached start took).
+  # solve from the reference takes over: IPOPT's max_iter. With 300 the ccw 40 lb case from the unloaded solution
+  # was cut off while its objective still fell steadily (3.90 -> 3.88 over its last 10 iterations, feasible to
+  # 1e-3), and the curves' full solve takes 850-1,140 iterations.
   cached_start_effort_hessian: exact
-  cached_start_max_iter: 300
+  cached_start_max_iter: 1000
 
 stages:
   # thesis sec. 4.1.4: stage 1 tracking only (w1 = 1) gives a kinematic solution; stage 2 starts from it

@@ -814,7 +814,9 @@ def test_a_start_from_a_cached_solution_uses_its_own_effort_hessian_and_iteratio
     cached = _for_cached_start(gn)
     assert cached.settings.effort_hessian == "exact"
     limit = dict(cached.settings.ipopt)["max_iter"]
-    assert limit == min(settings.cached_start_max_iter, dict(gn.settings.ipopt)["max_iter"]) < 1000
+    assert limit == min(settings.cached_start_max_iter, dict(gn.settings.ipopt)["max_iter"])
+    capped = _for_cached_start(dataclasses.replace(gn, settings=dataclasses.replace(gn.settings, cached_start_max_iter=7)))
+    assert dict(capped.settings.ipopt)["max_iter"] == 7
     # the rest of the problem is the same: the cached point fits it
     assert StrideNLP(cached).nx == StrideNLP(gn).nx and cached.x0 is gn.x0
     # the dynamic group's effort curvature: J'J in numpy for the staged solve, the SX Hessian's for a cached start

@@ -33,6 +33,9 @@ def test_the_key_follows_the_problem_not_the_time_limit(base):
     assert problem_key(_problem()) == problem_key(base)
     assert problem_key(dataclasses.replace(base, settings=dataclasses.replace(base.settings,
                                                                               max_wall_time_s=5.0))) == problem_key(base)
+    # nor the options of a start from the cache (solver/ipopt.py _for_cached_start): the same NLP
+    assert problem_key(dataclasses.replace(base, settings=dataclasses.replace(
+        base.settings, cached_start_max_iter=7, cached_start_effort_hessian="gauss_newton"))) == problem_key(base)
     others = [_problem(backpack_kg=18.14), _problem(speed_mps=2.2), _problem(nodes=5),
               dataclasses.replace(base, settings=dataclasses.replace(base.settings, torque_margin=0.05))]
     keys = {problem_key(p) for p in others}

@@ -133,7 +133,7 @@ def _for_cached_start(problem: StrideProblem) -> StrideProblem:
     unloaded one's solution was feasible at iteration ~170 and then cycled (dual infeasibility 1e-3 to 0.6) until
     IPOPT's max_iter of 1,000 (928 s); with the exact Hessian, from the same start, it converged in 125
     iterations (config/solver.yaml, cached_start_effort_hessian). A start that does not converge within
-    ``cached_start_max_iter`` gives way to the full staged solve."""
+    ``cached_start_max_iter`` (config/solver.yaml) gives way to the full staged solve."""
     s = problem.settings
     ipopt = dict(s.ipopt)
     ipopt["max_iter"] = min(int(ipopt.get("max_iter", 3000)), int(s.cached_start_max_iter))

@@ -53,7 +53,9 @@ def cache_root() -> Path:
 def problem_key(problem: StrideProblem) -> str:
     """A hash of what makes the problem: equal keys, equal NLPs."""
     h = hashlib.sha256()
-    settings = dataclasses.replace(problem.settings, max_wall_time_s=0.0)
+    # how a solve runs, not what it solves: the time limit and the cached start's own options
+    settings = dataclasses.replace(problem.settings, max_wall_time_s=0.0, cached_start_effort_hessian="",
+                                   cached_start_max_iter=0)
     for part in (f"format {FORMAT}", problem.human.to_urdf(), repr(problem.plan), repr(settings)):
         h.update(part.encode())
         h.update(b"\0")
@@ -79,7 +81,9 @@ def structure_key(problem: StrideProblem) -> str:
     """A hash of the problem without its loads: equal keys, the same variables, rows and time grid (the
     subject, plan, settings, reference and bounds equal), so one's solution is a start for the other."""
     h = hashlib.sha256()
-    settings = dataclasses.replace(problem.settings, max_wall_time_s=0.0)
+    # how a solve runs, not what it solves: the time limit and the cached start's own options
+    settings = dataclasses.replace(problem.settings, max_wall_time_s=0.0, cached_start_effort_hessian="",
+                                   cached_start_max_iter=0)
     for part in (f"format {FORMAT}", repr(problem.human.subject), repr(problem.human.dof_names), repr(problem.plan),
                  repr(settings)):
         h.update(part.encode())
