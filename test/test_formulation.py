@@ -803,6 +803,8 @@ def test_a_stride_on_a_curve_uses_the_curved_formulation_settings(tmp_path):
 def test_a_start_from_a_cached_solution_uses_its_own_effort_hessian_and_iteration_limit(small_problem, tmp_path):
     """config/solver.yaml: the last stage from a cached solution with the exact effort Hessian (the Gauss-Newton one
     cycled there) and at most cached_start_max_iter iterations before the full staged solve takes over."""
+    import dataclasses
+
     import yaml
 
     from jog_prediction.resources import config_path
