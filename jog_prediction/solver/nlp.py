@@ -146,8 +146,9 @@ class _NodeFunctions:
 # its time grid: the stages of a solve share them, and so do later solves of a problem whose node functions
 # came from the same model (formulation/stride.py keeps those), e.g. every task of the node's default subject.
 # Building them took ~0.5 s per group function.
-_BUILT: ObjectCache[_NodeFunctions] = ObjectCache(kept=6)  # two models' dynamic and kinematic groups, and one
-# model's dynamic group with the other effort Hessian (a start from a cached solution: solver/ipopt.py)
+# Two models' dynamic and kinematic groups, each with both effort Hessians (the exact one: a start from a cached
+# solution, solver/ipopt.py; the kinematic group's two entries are alike, it has no effort term)
+_BUILT: ObjectCache[_NodeFunctions] = ObjectCache(kept=8)
 
 
 def _node_functions_of(group, gauss_newton_effort: bool) -> _NodeFunctions:
