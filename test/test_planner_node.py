@@ -409,6 +409,25 @@ def test_unimplemented_formulation_fails_with_not_implemented(graph_factory):
     assert _files(g.bag_dir) == []
 
 
+def _motion_topics(n: int) -> dict[str, int]:
+    """The messages a solved motion of ``n`` samples puts on each topic."""
+    return {T.ROBOT_DESCRIPTION.name: 1, T.TRAJECTORY.name: 1, T.RESULT.name: 1, T.JOINT_STATES.name: n,
+            T.GRF_LEFT.name: n, T.GRF_RIGHT.name: n, T.ZMP.name: n, T.SKELETON.name: n}
+
+
+def _report_when_received(lines, want: dict[str, int], timeout_s: float) -> dict:
+    """The subscriber's report once every topic of ``want`` has its count, or the last one at the deadline. The
+    topics arrive independently: waiting for the joint states alone once read the report while the last ZMP
+    message was still on its way (139 of 140, a CI run)."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        lines.send(op="report")
+        rep = lines.expect(lambda x: "report" in x, 10, "report")
+        if all(rep["report"].get(k, 0) >= v for k, v in want.items()) or time.monotonic() > deadline:
+            return rep
+        time.sleep(0.2)
+
+
 def test_the_thesis_task_succeeds_through_the_node_into_a_bag(solved, tmp_path):
     """accepted -> progress -> succeeded through the node with a real IPOPT run, the motion received by a
     subscriber in another process and the bag read back with rosbags. The task is the CLI's (the session's
@@ -432,13 +451,8 @@ def test_the_thesis_task_succeeds_through_the_node_into_a_bag(solved, tmp_path):
         assert prog["stage"].endswith("(from a cached solution)"), prog
         done = g.lines.event("succeeded", "node_thesis", 900)["status"]
         n = len(cli_motion.time_s)
-        deadline = time.monotonic() + 20
-        while True:
-            g.lines.send(op="report")
-            rep = g.lines.expect(lambda x: "report" in x, 10, "report")
-            if rep["report"].get(T.JOINT_STATES.name, 0) >= n or time.monotonic() > deadline:
-                break
-            time.sleep(0.2)
+        want = _motion_topics(n)
+        rep = _report_when_received(g.lines, want, 20)
     finally:
         g.close()
     bag = g.bag_dir / "node_thesis"
@@ -447,8 +461,6 @@ def test_the_thesis_task_succeeds_through_the_node_into_a_bag(solved, tmp_path):
     assert "warmed up in" in node_log, node_log
     kinds = g.lines.events_of("node_thesis")
     assert kinds[0] == "accepted" and kinds[-1] == "succeeded" and set(kinds[1:-1]) == {"progress"}
-    want = {T.ROBOT_DESCRIPTION.name: 1, T.TRAJECTORY.name: 1, T.RESULT.name: 1, T.JOINT_STATES.name: n,
-            T.GRF_LEFT.name: n, T.GRF_RIGHT.name: n, T.ZMP.name: n, T.SKELETON.name: n}
     assert rep["report"] == want
     result = json.loads(rep["result"][0])
     assert result["success"] is True and result["id"] == "node_thesis" and result["bag_path"] == str(bag)
@@ -569,13 +581,8 @@ def test_publication_path_of_a_solved_motion(tmp_path):
         assert lines.expect(lambda x: "ready" in x, 40, "discovery")["ready"]
         out = Lines(pub).expect(lambda x: "result" in x, 60, "publisher result")
         lines.event("succeeded", "standing", 10)
-        deadline = time.monotonic() + 10
-        while True:
-            lines.send(op="report")
-            rep = lines.expect(lambda x: "report" in x, 10, "report")
-            if rep["report"].get(T.JOINT_STATES.name, 0) >= n or time.monotonic() > deadline:
-                break
-            time.sleep(0.2)
+        want = _motion_topics(n)
+        rep = _report_when_received(lines, want, 10)
     finally:
         for p in (client, pub):
             if p is not None and p.poll() is None:
@@ -593,8 +600,6 @@ def test_publication_path_of_a_solved_motion(tmp_path):
     bag = bag_dir / "standing"
     assert result["success"] is True and result["bag_path"] == str(bag) == succeeded["bag_path"]
     assert result["peak_grf_bw"]["left"] == pytest.approx(83.26 * 9.81 / 2 / (83.26 * 9.81))
-    want = {T.ROBOT_DESCRIPTION.name: 1, T.TRAJECTORY.name: 1, T.RESULT.name: 1, T.JOINT_STATES.name: n,
-            T.GRF_LEFT.name: n, T.GRF_RIGHT.name: n, T.ZMP.name: n, T.SKELETON.name: n}
     # the subscriber in another process got exactly what was published
     assert rep["report"] == want
     assert rep["joint_states_stamps"] == list(stamps) == rep["zmp_stamps"]
