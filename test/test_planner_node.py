@@ -409,10 +409,11 @@ def test_unimplemented_formulation_fails_with_not_implemented(graph_factory):
     assert _files(g.bag_dir) == []
 
 
-def _motion_topics(n: int) -> dict[str, int]:
-    """The messages a solved motion of ``n`` samples puts on each topic."""
+def _motion_topics(n: int, zmp: int | None = None) -> dict[str, int]:
+    """The messages a solved motion of ``n`` samples puts on each topic (``zmp``: the samples with a ZMP, default
+    all of them)."""
     return {T.ROBOT_DESCRIPTION.name: 1, T.TRAJECTORY.name: 1, T.RESULT.name: 1, T.JOINT_STATES.name: n,
-            T.GRF_LEFT.name: n, T.GRF_RIGHT.name: n, T.ZMP.name: n, T.SKELETON.name: n}
+            T.GRF_LEFT.name: n, T.GRF_RIGHT.name: n, T.ZMP.name: n if zmp is None else zmp, T.SKELETON.name: n}
 
 
 def _report_when_received(lines, want: dict[str, int], timeout_s: float) -> dict:
@@ -451,7 +452,13 @@ def test_the_thesis_task_succeeds_through_the_node_into_a_bag(solved, tmp_path):
         assert prog["stage"].endswith("(from a cached solution)"), prog
         done = g.lines.event("succeeded", "node_thesis", 900)["status"]
         n = len(cli_motion.time_s)
-        want = _motion_topics(n)
+        # the bag is complete when the task has succeeded. A ZMP point exists where the feet carry more than 5 %
+        # BW in all (jog_msgs_py/conversions.py): the node's re-solve had one sample at the transfer below that
+        # (4.9 % BW), the GRFs say so independently of the ZMP topic.
+        rec = read_motion(g.bag_dir / "node_thesis")
+        fz = np.asarray(rec.grf_left)[:, 2] + np.asarray(rec.grf_right)[:, 2]
+        want = _motion_topics(n, zmp=int(np.count_nonzero(fz > 0.05 * rec.body_weight_n)))
+        assert want[T.ZMP.name] >= n - 2  # a jog's double support: at most a sample or two near zero load
         rep = _report_when_received(g.lines, want, 20)
     finally:
         g.close()
@@ -483,7 +490,6 @@ def test_the_thesis_task_succeeds_through_the_node_into_a_bag(solved, tmp_path):
             mcap_counts[channel.topic] = mcap_counts.get(channel.topic, 0) + 1
     assert mcap_counts == counts
     # the node's motion is a solution of the same problem: it passes the audit and lies near the CLI's
-    rec = read_motion(bag)
     report = audit_motion(rec, periodicity="stride")
     assert report.passed, report.text()
     # on the tracked DOFs: the untracked ones (wrists, neck, clavicles: no counterpart in the trial) cost only
