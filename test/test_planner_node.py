@@ -417,9 +417,8 @@ def _motion_topics(n: int, zmp: int | None = None) -> dict[str, int]:
 
 
 def _report_when_received(lines, want: dict[str, int], timeout_s: float) -> dict:
-    """The subscriber's report once every topic of ``want`` has its count, or the last one at the deadline. The
-    topics arrive independently: waiting for the joint states alone once read the report while the last ZMP
-    message was still on its way (139 of 140, a CI run)."""
+    """The subscriber's report once every topic of ``want`` has its count, or the last one at the deadline (the
+    topics arrive independently: the joint states' count alone does not say the others are complete)."""
     deadline = time.monotonic() + timeout_s
     while True:
         lines.send(op="report")
