@@ -124,9 +124,8 @@ class FormulationSettings:
         unknown_curved = set(curved) - {"formulation", "stages"}
         if unknown_curved:
             raise ValueError(f"config/solver.yaml: unknown curved settings {sorted(unknown_curved)}")
-        step_form = dict(step.get("formulation", {}) or {})
-        curved_form = {k: tuple(v) if isinstance(v, list) else v
-                       for k, v in dict(curved.get("formulation", {}) or {}).items()}
+        step_form = _hashable(dict(step.get("formulation", {}) or {}))
+        curved_form = _hashable(dict(curved.get("formulation", {}) or {}))
         if curved.get("stages"):
             curved_form["stages"] = stage_list(curved["stages"])
         known = {f.name for f in dataclasses.fields(cls)}
@@ -200,3 +199,8 @@ class FormulationSettings:
         if overrides:
             settings = dataclasses.replace(settings, **dict(overrides))
         return settings
+
+
+def _hashable(mapping: dict[str, Any]) -> dict[str, Any]:
+    """YAML lists as tuples (settings are frozen and hashed: the node functions are kept per settings)."""
+    return {k: tuple(v) if isinstance(v, list) else v for k, v in mapping.items()}

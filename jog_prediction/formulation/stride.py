@@ -34,11 +34,10 @@ from typing import Callable, Sequence
 
 import casadi as ca
 import numpy as np
-import yaml
 
 from ..dynamics.symbolic import SymbolicModel
 from ..gait.plan import GaitPlan
-from ..model.builder import HumanModel
+from ..model.builder import HumanModel, gravity_mps2
 from ..model.joints import DOF_INDEX, NDOF
 from ..motion import StrideTurn
 from ..object_cache import ObjectCache
@@ -643,11 +642,7 @@ def turn_lean_rad(plan: GaitPlan) -> float:
     0 on the straight path."""
     if plan.turn == 0:
         return 0.0
-    from ..resources import config_path, read_parsed
-
-    g = read_parsed(config_path("model_geometry.yaml"), yaml.safe_load, "yaml")["reference"]["gravity_mps2"]
-    g = float(g["value"] if isinstance(g, dict) else g)
-    return float(np.arctan(plan.speed_mps ** 2 / (g * plan.radius_m)))
+    return float(np.arctan(plan.speed_mps ** 2 / (gravity_mps2() * plan.radius_m)))
 
 
 def _bend_along_path(q: np.ndarray, plan: GaitPlan, lean_rad: float = 0.0) -> np.ndarray:

@@ -189,6 +189,12 @@ def _geometry_config() -> dict:
     return read_parsed(config_path("model_geometry.yaml"), yaml.safe_load, "yaml")
 
 
+def gravity_mps2() -> float:
+    """The gravity the models are built with (config/model_geometry.yaml, reference.gravity_mps2)."""
+    g = _geometry_config()["reference"]["gravity_mps2"]
+    return float(g["value"] if isinstance(g, dict) else g)
+
+
 def _val(cfg: dict, *keys: str) -> float:
     node = cfg
     for k in keys:
@@ -455,7 +461,7 @@ def build_human_model(subject: Subject | None = None, loads: Loads | None = None
     # pinocchio's joint placements of the root chain are relative to the world origin, not pelvis_origin:
     # every first child of the pelvis was placed relative to pelvis_origin above, which is what we want
     # (GT = 0 puts the mid-hip point at the world origin).
-    model.gravity = pin.Motion(np.array([0.0, 0.0, -float(cfg["reference"]["gravity_mps2"])]), np.zeros(3))
+    model.gravity = pin.Motion(np.array([0.0, 0.0, -gravity_mps2()]), np.zeros(3))
     return HumanModel(
         subject=subject,
         loads=loads,
@@ -464,6 +470,6 @@ def build_human_model(subject: Subject | None = None, loads: Loads | None = None
         bodies=tuple(bodies),
         feet=feet,
         standing_pelvis_height_m=z_hjc,
-        gravity_mps2=float(cfg["reference"]["gravity_mps2"]),
+        gravity_mps2=gravity_mps2(),
         _links=tuple(links),
     )
