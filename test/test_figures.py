@@ -82,6 +82,10 @@ def test_metrics_are_json_and_read_the_motion(motions):
     assert met["range_of_motion"]["left_knee"]["min_deg"] == pytest.approx(-np.degrees(0.6), rel=0.02)
     assert met["peak_torque"]["right_knee"]["peak_abs_nm"] == pytest.approx(50.0, rel=0.02)
     assert met["peak_torque"]["right_knee"]["peak_abs_nm_per_kg"] == pytest.approx(50.0 / 83.26, rel=0.02)
+    # the arms' torques too (a load in the left hand changes them most), but no arm range-of-motion rows
+    assert met["peak_torque"]["left_elbow"]["dof"] == "LeftElbow_FlexionExtension"
+    assert met["peak_torque"]["left_shoulder"]["peak_abs_nm"] == pytest.approx(50.0, rel=0.02)
+    assert "left_elbow" not in met["range_of_motion"]
     assert met["solve"]["objective_terms"] == {"tracking": 2.491, "effort": 1.6738}
     assert met["solve"]["wall_time_s"] == 3.25 and met["solve"]["stages"][0]["iterations"] == 12
 

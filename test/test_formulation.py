@@ -836,9 +836,12 @@ def test_a_start_from_a_cached_solution_uses_its_own_effort_hessian_and_iteratio
         cfg = yaml.safe_load(config_path("solver.yaml").read_text())
 
 
-def test_the_turn_lean_rolls_the_curved_reference_pelvis_toward_the_centre():
-    """reference_turn_lean: GR3 + atan(v^2 / (g R)) on cw (+ roll about the forward axis tilts the body to the
-    right, where the cw centre is), - on ccw; nothing else changes, and nothing on the straight path."""
+def test_the_turn_lean_leans_the_curved_reference_body_toward_the_centre():
+    """reference_turn_lean: the whole reference body leaned by atan(v^2 / (g R)) toward the turn centre about
+    the path's line on the ground: the pelvis rolled by it (GR3 +lean on cw: + about the forward axis tilts the
+    body to the right, where the cw centre is; -lean on ccw) and its position rotated with it, its offset toward
+    the centre and its height as (in, z) -> (in cos + z sin, z cos - in sin). Nothing else changes, and nothing on
+    the straight path. The curves use it (config/solver.yaml curved.formulation)."""
     import dataclasses
 
     from jog_prediction.formulation.stride import turn_lean_rad
@@ -847,8 +850,10 @@ def test_the_turn_lean_rolls_the_curved_reference_pelvis_toward_the_centre():
     human = build_human_model()
     ref = load_reference_stride(human)
     base = FormulationSettings.load()
-    assert base.reference_turn_lean is False  # the default: the trial's upright pelvis (docs/formulation.md)
+    assert base.reference_turn_lean is False  # the straight stride's settings (no turn to lean into)
+    assert base.on_curve().reference_turn_lean is True
     t = np.linspace(0.0, 0.7, 15)
+    gt1, gt2, gt3, gr3 = (DOF_INDEX[n] for n in ("GT1", "GT2", "GT3", "GR3"))
     for path, sign in (("cw", 1.0), ("ccw", -1.0), ("straight", 0.0)):
         kw = {} if path == "straight" else {"path": path, "radius_m": 1.5}
         plan = make_gait_plan(foot_layout=FootLayout.from_model(human), **kw)
@@ -858,7 +863,18 @@ def test_the_turn_lean_rolls_the_curved_reference_pelvis_toward_the_centre():
         leaned = np.asarray(plan_reference(ref, plan, dataclasses.replace(base, reference_turn_lean=True))(t))
         assert upright.shape == (t.size, NDOF)
         d = leaned - upright
-        gr3 = DOF_INDEX["GR3"]
         assert np.allclose(d[:, gr3], sign * lean, rtol=0, atol=1e-12)
+        if path != "straight":
+            c = np.asarray(plan.turn_centre_xy_m)
+            inward_u = 1.5 - np.linalg.norm(upright[:, [gt1, gt2]] - c, axis=1)
+            inward_l = 1.5 - np.linalg.norm(leaned[:, [gt1, gt2]] - c, axis=1)
+            z_u = upright[:, gt3]
+            assert np.allclose(inward_l, inward_u * np.cos(lean) + z_u * np.sin(lean), rtol=0, atol=1e-9)
+            assert np.allclose(leaned[:, gt3], z_u * np.cos(lean) - inward_u * np.sin(lean), rtol=0, atol=1e-9)
+            assert inward_l.mean() > 0.2  # the pelvis ~0.25 m inside the path, over which the feet stand
+            # the same distance along the path: the pelvis's angle about the centre is unchanged
+            ang = lambda q: np.unwrap(np.arctan2(q[:, gt2] - c[1], q[:, gt1] - c[0]))
+            assert np.allclose(ang(leaned), ang(upright), rtol=0, atol=1e-9)
+            d[:, [gt1, gt2, gt3]] = 0.0
         d[:, gr3] = 0.0
         assert np.abs(d).max() == 0.0

@@ -1,5 +1,6 @@
-"""Cause and effect of a backpack (thesis ch. 3.3 / 4.3 load studies): the 40 lb case solved through the CLI
-from the session's unloaded solve (the cache's nearest-load start), then compared with it.
+"""Cause and effect of a backpack (thesis ch. 3.3 / 4.3 load studies) and of the gun in the left hand (sec.
+4.1.1): the 40 lb case and the 3.4 kg hand load, each solved through the CLI from the session's unloaded solve
+(the cache's nearest-load start), then compared with it.
 
 The unloaded motion is the session's one full solve (conftest.py ``solved``); the loaded one runs only the last
 stage, from the unloaded solution (solver/solution_cache.py ``load_nearest``): a real IPOPT run whose bag is
@@ -17,6 +18,7 @@ from jog_prediction.formulation.settings import FormulationSettings
 from solves import solve_thesis_task
 
 BACKPACK_40LB_KG = 18.14
+GUN_KG = 3.4  # config/studies/straight_stride_hand_load.yaml: an assumed carbine (the thesis states no mass)
 
 
 @pytest.fixture(scope="module")
@@ -55,3 +57,30 @@ def test_peak_vertical_grf_and_spine_flexion_grow_with_the_backpack(solved, load
         assert f1 > f0 + 0.1, f"{side} peak vertical GRF {f0:.2f} -> {f1:.2f} BW"
     s0, s1 = _spine_flexion_deg(base).mean(), _spine_flexion_deg(heavy).mean()
     assert s1 > s0, f"mean spine flexion {s0:.1f} -> {s1:.1f} deg"
+
+
+@pytest.fixture(scope="module")
+def gun(solved, tmp_path_factory):
+    out = tmp_path_factory.mktemp("gun")
+    summary, stderr = solve_thesis_task(out, f"loads.left_hand_kg={GUN_KG}", "id=left_hand_gun")
+    return summary, read_motion(out / "left_hand_gun"), stderr
+
+
+def _peak_abs(motion, dof: str) -> float:
+    return float(np.abs(np.asarray(motion.tau)[:, motion.dof_names.index(dof)]).max())
+
+
+def test_the_gun_in_the_left_hand_loads_the_left_arm_and_the_motion_passes_the_audit(solved, gun):
+    _, base, _, _ = solved
+    summary, armed, stderr = gun
+    assert "from the cached solution with backpack 0 kg, left hand 0 kg" in stderr
+    assert "did not converge" not in stderr and "[kinematic]" not in stderr
+    report = audit_motion(armed, periodicity="stride")
+    assert report.passed, report.text()
+    # the 3.4 kg held ~0.3 m in front of the elbow weighs ~10 N*m on it, more as the arm swings: the left
+    # elbow's and shoulder's peak torques grow, the right arm's stay within a few N*m
+    for dof, more in (("LeftElbow_FlexionExtension", 15.0), ("LeftShoulder_ExtensionForwardFlexion", 5.0)):
+        t0, t1 = _peak_abs(base, dof), _peak_abs(armed, dof)
+        assert t1 > t0 + more, f"{dof} peak |torque| {t0:.1f} -> {t1:.1f} N*m"
+    t0, t1 = _peak_abs(base, "RightElbow_FlexionExtension"), _peak_abs(armed, "RightElbow_FlexionExtension")
+    assert abs(t1 - t0) < 10.0, f"right elbow peak |torque| {t0:.1f} -> {t1:.1f} N*m"

@@ -27,6 +27,11 @@ FLEXION_DOFS = {
     "knee": "Knee_ExtensionFlexion",
     "ankle": "Ankle_DorsiPlantarFlexion",
 }
+# The arms' main torques: a load in the left hand (the thesis's gun) changes these most.
+ARM_DOFS = {
+    "shoulder": "Shoulder_ExtensionForwardFlexion",
+    "elbow": "Elbow_FlexionExtension",
+}
 SIDES = {"left": "Left", "right": "Right"}
 SPINE_LEVELS = ("SpineLow", "SpineMidLow", "SpineMidHigh", "SpineHigh")
 LOAD_LINKS = {"backpack": "backpack", "left_hand": "left_hand_load"}  # load name -> URDF link (model/builder.py)
@@ -169,7 +174,8 @@ def spine_posture(motion: Any) -> dict[str, Any] | None:
 
 
 def motion_metrics(motion: Motion) -> dict[str, Any]:
-    """GRF peaks (BW), stance fractions, hip/knee/ankle flexion ranges (deg) and peak torques, solve figures.
+    """GRF peaks (BW), stance fractions, hip/knee/ankle flexion ranges (deg), their and the arms' (shoulder flexion,
+    elbow) peak torques, solve figures.
 
     ``solve`` always has the keys of ``SOLVE_KEYS`` (null where the motion's summary or the bag's result
     does not say); a Motion fresh from a solve adds its stages and problem size."""
@@ -203,14 +209,15 @@ def motion_metrics(motion: Motion) -> dict[str, Any]:
     rom: dict[str, Any] = {}
     torque: dict[str, Any] = {}
     for side, prefix in SIDES.items():
-        for joint, dof in FLEXION_DOFS.items():
+        for joint, dof in {**FLEXION_DOFS, **ARM_DOFS}.items():
             name = prefix + dof
             if name not in idx:
                 continue
             q = np.degrees(np.asarray(motion.q, dtype=float)[:, idx[name]])
             tau = np.asarray(motion.tau, dtype=float)[:, idx[name]]
             key = f"{side}_{joint}"
-            rom[key] = {"dof": name, "min_deg": q.min(), "max_deg": q.max(), "range_deg": q.max() - q.min()}
+            if joint in FLEXION_DOFS:
+                rom[key] = {"dof": name, "min_deg": q.min(), "max_deg": q.max(), "range_deg": q.max() - q.min()}
             peak = np.abs(tau).max()
             torque[key] = {"dof": name, "min_nm": tau.min(), "max_nm": tau.max(), "peak_abs_nm": peak,
                            "peak_abs_nm_per_kg": peak / mass_kg}
@@ -249,6 +256,7 @@ def motion_metrics(motion: Motion) -> dict[str, Any]:
 # ---- several motions side by side ------------------------------------------------------------------------
 # (group, dotted key into motion_metrics, row label, unit, text format, scale applied to the metric)
 _JOINT_ROWS = [(side, joint) for joint in FLEXION_DOFS for side in SIDES]
+_TORQUE_ROWS = _JOINT_ROWS + [(side, joint) for joint in ARM_DOFS for side in SIDES]
 TABLE_ROWS: tuple[tuple[str, str, str, str, str, float], ...] = (
     ("motion", "duration_s", "duration", "s", ".3f", 1.0),
     ("motion", "n_samples", "samples", "", "d", 1.0),
@@ -283,9 +291,9 @@ TABLE_ROWS: tuple[tuple[str, str, str, str, str, float], ...] = (
     ("spine (four levels summed)", "spine.lateral_bend_toward_centre_mean_deg",
      "lateral bend toward the turn centre, mean (curves)", "deg", ".1f", 1.0),
     *[("peak joint torque", f"peak_torque.{s}_{j}.peak_abs_nm", f"{s} {j} peak |torque|", "N*m", ".1f", 1.0)
-      for s, j in _JOINT_ROWS],
+      for s, j in _TORQUE_ROWS],
     *[("peak joint torque per kg of body mass", f"peak_torque.{s}_{j}.peak_abs_nm_per_kg",
-       f"{s} {j} peak |torque|", "N*m/kg", ".3f", 1.0) for s, j in _JOINT_ROWS],
+       f"{s} {j} peak |torque|", "N*m/kg", ".3f", 1.0) for s, j in _TORQUE_ROWS],
     ("solve", "solve.success", "solver success", "", "b", 1.0),
     ("solve", "solve.iterations", "iterations", "", "d", 1.0),
     ("solve", "solve.solve_time_s", "solve time", "s", ".1f", 1.0),

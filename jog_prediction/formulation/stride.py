@@ -609,6 +609,9 @@ def plan_reference(reference, plan: GaitPlan, settings: FormulationSettings) -> 
     stance the pelvis is over the stance foot, whose yaw is the tangent's there, while heading_at(t) equals
     the feet's yaw at their strikes, 0.26 rad (v t_mid / R) further round. Both change by 2 theta over the
     stride, so either meets the curved continuity; the straight path's reference is unchanged (+x only).
+    With ``settings.reference_turn_lean`` (the curves' setting) the body leans into the turn first, as a whole
+    about the path's line on the ground (``_bend_along_path``): upright, the tracked pelvis stayed over the path
+    and the solutions leaned by bending the trunk (docs/formulation.md, "Curved paths").
     """
     first = plan.foothold(0)
     s0 = plan.start_s  # the right step of the one-step formulation reads the reference from T/2 on
@@ -647,11 +650,18 @@ def turn_lean_rad(plan: GaitPlan) -> float:
 
 def _bend_along_path(q: np.ndarray, plan: GaitPlan, lean_rad: float = 0.0) -> np.ndarray:
     """The straight reference q (GT1: distance along the path, GT2: lateral sway, GR1: yaw relative to the
-    path) on the plan's circle: world GT1, GT2, GR1 (see plan_reference); ``lean_rad``: the pelvis's roll GR3
-    toward the turn centre added (+ about the forward axis tilts it to the right, the cw centre's side)."""
+    path) on the plan's circle: world GT1, GT2, GR1 (see plan_reference). ``lean_rad``: the whole body leaned
+    toward the turn centre about the path's line on the ground, before the bend: the pelvis rolled by it (GR3;
+    + about the forward axis tilts the body to the right, the cw centre's side) and its position (GT2, GT3)
+    rotated with it, so that the pelvis moves toward the centre by its height times sin(lean)."""
     q = np.array(q, dtype=float, copy=True)
-    i1, i2, iy = DOF_INDEX["GT1"], DOF_INDEX["GT2"], DOF_INDEX["GR1"]
-    q[..., DOF_INDEX["GR3"]] -= plan.turn * lean_rad
+    i1, i2, i3, iy = DOF_INDEX["GT1"], DOF_INDEX["GT2"], DOF_INDEX["GT3"], DOF_INDEX["GR1"]
+    if lean_rad:
+        roll = -plan.turn * lean_rad  # about the forward axis; ccw (turn +1) leans left: a negative roll
+        lateral, height = q[..., i2].copy(), q[..., i3].copy()
+        q[..., i2] = lateral * np.cos(roll) - height * np.sin(roll)
+        q[..., i3] = lateral * np.sin(roll) + height * np.cos(roll)
+        q[..., DOF_INDEX["GR3"]] += roll
     s, lateral = q[..., i1], q[..., i2]
     heading = plan.heading_rad + plan.turn * s / plan.radius_m
     c = np.asarray(plan.turn_centre_xy_m, dtype=float)
