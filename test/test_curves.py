@@ -1,0 +1,80 @@
+"""Cause and effect on a curved path (thesis ch. 5): the clockwise stride around the marker (R = 1.5 m), solved
+from the reference through the CLI, its physics audited from the bag, and what a curve does to the motion:
+the ground force points toward the turn centre and supplies the centre of mass's centripetal force, and the
+body leans into the turn as a whole, its trunk upright.
+
+One direction only: a curve solve takes ~4 min on 2 cores. The counter-clockwise stride and the loaded curves
+are the load studies' (`jog-study run ccw_stride_loads`, docs/studies.md).
+"""
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from jog_prediction.analysis.audit import audit_motion, dof_permutation, load_urdf_model
+from jog_prediction.analysis.metrics import motion_metrics
+from jog_prediction.bag import read_motion
+from solves import solve_thesis_task
+
+RADIUS_M = 1.5
+
+
+@pytest.fixture(scope="module")
+def cw(tmp_path_factory):
+    out = tmp_path_factory.mktemp("cw")
+    summary, stderr = solve_thesis_task(out, "path=cw", f"radius_m={RADIUS_M}", "id=cw")
+    return summary, read_motion(out / "cw"), stderr
+
+
+def _centre_of_mass(motion) -> np.ndarray:
+    model = load_urdf_model(motion.urdf)
+    data = model.createData()
+    perm = dof_permutation(model, motion.dof_names)
+    return np.array([pin.centerOfMass(model, data, q[perm], False) for q in np.asarray(motion.q)])
+
+
+def test_the_cw_stride_solves_and_passes_the_audit(cw):
+    summary, motion, stderr = cw
+    assert "cached solution" not in stderr  # the session's only curve: a full solve from the reference
+    turn = motion.stride_turn
+    assert turn is not None and turn.heading_change_rad < 0.0  # clockwise: the heading turns right
+    report = audit_motion(motion, periodicity="stride")
+    assert report.passed, report.text()
+
+
+def test_the_ground_force_points_toward_the_turn_centre_and_turns_the_centre_of_mass(cw):
+    _, motion, _ = cw
+    toward = motion_metrics(motion)["toward_turn_centre"]
+    for side in ("left", "right"):
+        # inward through each stance; a few samples by a toe-off or strike carry < 0.2 BW (docs/formulation.md)
+        assert toward[side]["mean_bw"] > 0.15, (side, toward[side])
+        assert toward[side]["fraction_toward"] >= 0.95, (side, toward[side])
+    # Newton, recomputed: the inward force over the stride is what turns the centre of mass on its circle at the
+    # stride's angular rate (its radius from pinocchio: a point mass on the 1.5 m path would need 0.272 BW)
+    com = _centre_of_mass(motion)
+    r_com = np.linalg.norm(com[:, :2] - np.asarray(motion.stride_turn.turn_centre_xy_m), axis=1).mean()
+    omega = abs(motion.stride_turn.heading_change_rad) / motion.duration_s
+    g = -load_urdf_model(motion.urdf).gravity.linear[2]
+    need_bw = omega ** 2 * r_com / g  # m omega^2 r in body weights (m g)
+    assert toward["total_mean_bw"] == pytest.approx(need_bw, rel=0.1), (toward["total_mean_bw"], need_bw, r_com)
+
+
+def test_the_body_leans_into_the_turn_with_an_upright_trunk(cw):
+    _, motion, _ = cw
+    com = _centre_of_mass(motion)
+    c = np.asarray(motion.stride_turn.turn_centre_xy_m)
+    r_com = np.linalg.norm(com[:, :2] - c, axis=1)
+    w = motion.grf_left + motion.grf_right
+    loaded = w[:, 2] > 0.05 * motion.body_weight_n
+    cop = np.stack([-w[loaded, 4], w[loaded, 3]], axis=1) / w[loaded, 2:3]
+    r_cop = np.linalg.norm(cop - c, axis=1)
+    # the line from the centre of pressure to the centre of mass leans toward the centre by about
+    # atan(a / g) of the centre of mass's centripetal acceleration (12.8 deg here; 15.2 deg for v = 2 m/s on R)
+    lean = np.degrees(np.arctan2(r_cop - r_com[loaded], com[loaded, 2]))
+    assert 9.0 < np.average(lean, weights=w[loaded, 2]) < 17.0
+    # the trunk stays upright over the leaning pelvis: the spine's mean flexion (four levels, + forward) is the
+    # straight stride's extension, not the 34 deg hunch of the reference bent along the path upright (session 12)
+    spine = motion_metrics(motion)["spine"]
+    assert spine["flexion_mean_deg"] < 5.0, spine
+    assert spine["lateral_bend_toward_centre_mean_deg"] < 5.0, spine
