@@ -193,11 +193,13 @@ curved:
     # The trial is a straight jog, upright. Bent along the circle upright, its pelvis runs over the path, between
     # the feet, and GT2's tracking (1000 m^-2) holds it there: every curved solution then leaned into the turn by
     # bending the trunk 22-24 deg toward the centre and 34 deg forward over a pelvis pitched 25 deg, with the hip
-    # abductors at their limits (session 12). With this the reference leans the whole body toward the centre by
-    # atan(v^2 / (g R)) (15.2 deg) about the path's line on the ground, the pelvis ~0.25 m inside the path
-    # (formulation/stride.py _bend_along_path); the unloaded cw and ccw strides then keep the straight stride's
-    # upright trunk (spine flexion -11 / -12 deg), track 5.6x closer (0.99 against 5.56 on cw), need half the
-    # effort and converge in 341 / 319 iterations instead of 846 / 1,140 (session 13, docs/formulation.md)
+    # abductors at their limits (session 12). With this the reference leans the whole body toward the centre about
+    # the path's line on the ground, the pelvis ~0.22 m inside the path (formulation/stride.py _bend_along_path),
+    # by the lean at which the centre of mass, at the trial's mean pelvis height, runs its circle at the path's
+    # angular rate v / R: 13.05 deg (turn_lean_rad; a point mass on the path, atan(v^2 / (g R)) = 15.2 deg, left
+    # the spine bent 14 deg away from the centre on cw). The unloaded cw and ccw strides then keep the straight
+    # stride's upright trunk (spine flexion -9 / -11 deg), track 5.5x closer (1.01 against 5.56 on cw), need half
+    # the effort and converge in 324 / 337 iterations instead of 846 / 1,140 (session 13, docs/formulation.md)
     reference_turn_lean: true
     # without the cap the ccw stride's upper spine rotation reached 52.7 N*m against its 45 N*m URDF effort
     # (1.17x): turning the trunk by 54 deg per stride needs it just before the left strike

@@ -837,11 +837,12 @@ def test_a_start_from_a_cached_solution_uses_its_own_effort_hessian_and_iteratio
 
 
 def test_the_turn_lean_leans_the_curved_reference_body_toward_the_centre():
-    """reference_turn_lean: the whole reference body leaned by atan(v^2 / (g R)) toward the turn centre about
-    the path's line on the ground: the pelvis rolled by it (GR3 +lean on cw: + about the forward axis tilts the
-    body to the right, where the cw centre is; -lean on ccw) and its position rotated with it, its offset toward
-    the centre and its height as (in, z) -> (in cos + z sin, z cos - in sin). Nothing else changes, and nothing on
-    the straight path. The curves use it (config/solver.yaml curved.formulation)."""
+    """reference_turn_lean: the whole reference body leaned toward the turn centre about the path's line on the
+    ground, by the lean at which its centre of mass (at the trial's mean pelvis height) runs its circle at v / R:
+    the pelvis rolled by it (GR3 +lean on cw: + about the forward axis tilts the body to the right, where the cw
+    centre is; -lean on ccw) and its position rotated with it, its offset toward the centre and its height as
+    (in, z) -> (in cos + z sin, z cos - in sin). Nothing else changes, and nothing on the straight path. The
+    curves use it (config/solver.yaml curved.formulation)."""
     import dataclasses
 
     from jog_prediction.formulation.stride import turn_lean_rad
@@ -857,8 +858,13 @@ def test_the_turn_lean_leans_the_curved_reference_body_toward_the_centre():
     for path, sign in (("cw", 1.0), ("ccw", -1.0), ("straight", 0.0)):
         kw = {} if path == "straight" else {"path": path, "radius_m": 1.5}
         plan = make_gait_plan(foot_layout=FootLayout.from_model(human), **kw)
-        lean = turn_lean_rad(plan)
-        assert lean == pytest.approx(0.0 if path == "straight" else np.arctan(2.0 ** 2 / (9.81 * 1.5)))
+        assert turn_lean_rad(plan) == pytest.approx(0.0 if path == "straight" else np.arctan(2.0 ** 2 / (9.81 * 1.5)))
+        # leaned about the ground, at the trial's mean pelvis height h: tan(lean) = (v / R)^2 (R - h sin(lean)) / g
+        h = np.asarray(plan_reference(ref, plan, base)(np.linspace(0.0, plan.duration_s, 41)))[:, gt3].mean()
+        lean = turn_lean_rad(plan, h)
+        if path != "straight":
+            assert 0.9 < h < 1.05 and np.degrees(lean) == pytest.approx(13.05, abs=0.1)
+            assert np.tan(lean) == pytest.approx((2.0 / 1.5) ** 2 * (1.5 - h * np.sin(lean)) / 9.81, rel=1e-9)
         upright = np.asarray(plan_reference(ref, plan, base)(t))
         leaned = np.asarray(plan_reference(ref, plan, dataclasses.replace(base, reference_turn_lean=True))(t))
         assert upright.shape == (t.size, NDOF)

@@ -56,9 +56,9 @@ class FormulationSettings:
     kinematic_rate_hz: float = 100.0
     transfer_refinement_s: tuple[float, ...] = (0.002, 0.005, 0.01, 0.02)
     reference_keep_surge: bool = True
-    # On a curve: the reference's whole body leaned into the turn by atan(v^2 / (g R)) about the path's line on the
-    # ground, the lean of a body whose ground force passes through its centre of mass (the trial is a straight jog,
-    # upright); the curves set it (config/solver.yaml curved.formulation)
+    # On a curve: the reference's whole body leaned into the turn about the path's line on the ground, by the lean
+    # of a body whose ground force passes through its centre of mass (formulation/stride.py turn_lean_rad; the
+    # trial is a straight jog, upright); the curves set it (config/solver.yaml curved.formulation)
     reference_turn_lean: bool = False
     # "events": each body part's reference read at its contact-event-aligned trial phase (reference/alignment.py);
     # "uniform": every DOF at t / T

@@ -634,18 +634,30 @@ def plan_reference(reference, plan: GaitPlan, settings: FormulationSettings) -> 
                                            alignment=alignment)
     if s0:
         raise ValueError("the one-step formulation's right step is planned on the straight path only")
-    lean = turn_lean_rad(plan) if settings.reference_turn_lean else 0.0
+    lean = 0.0
+    if settings.reference_turn_lean:  # the lean of the trial's mean pelvis height (the centre of mass's, nearly)
+        upright = reference.at_time(np.linspace(0.0, T, 41), T, v, gt1_offset_m=x0, keep_surge=keep,
+                                    alignment=alignment)
+        lean = turn_lean_rad(plan, float(np.mean(np.asarray(upright)[:, DOF_INDEX["GT3"]])))
     return lambda t: _bend_along_path(reference.at_time(t, T, v, gt1_offset_m=x0, keep_surge=keep,
                                                         alignment=alignment), plan, lean)
 
 
-def turn_lean_rad(plan: GaitPlan) -> float:
-    """The lean into a turn of a point mass running the plan's circle at its speed: atan(v^2 / (g R)) (the ground
-    force through the centre of mass balances gravity and the centripetal force; 15.2 deg at 2 m/s, R = 1.5 m).
-    0 on the straight path."""
+def turn_lean_rad(plan: GaitPlan, height_m: float = 0.0) -> float:
+    """The lean phi into the plan's turn of a body whose ground force passes through its centre of mass, at
+    ``height_m`` above the ground, leaned about the path: the centre of mass runs at the path's angular rate
+    v / R on the circle of radius r = R - h sin(phi), so tan(phi) = (v / R)^2 r / g. h = 0 (a point mass on the
+    path): atan(v^2 / (g R)), 15.2 deg at 2 m/s, R = 1.5 m; h = 0.98 m: 13.1 deg. 0 on the straight path."""
     if plan.turn == 0:
         return 0.0
-    return float(np.arctan(plan.speed_mps ** 2 / (gravity_mps2() * plan.radius_m)))
+    R, k = plan.radius_m, plan.speed_mps ** 2 / (gravity_mps2() * plan.radius_m)
+    phi = float(np.arctan(k))
+    for _ in range(50):  # a contraction: |d/dphi| = k h cos(phi) / R cos^2(...) < 0.2 here
+        nxt = float(np.arctan(k * (1.0 - height_m * np.sin(phi) / R)))
+        if abs(nxt - phi) < 1e-12:
+            break
+        phi = nxt
+    return phi
 
 
 def _bend_along_path(q: np.ndarray, plan: GaitPlan, lean_rad: float = 0.0) -> np.ndarray:
