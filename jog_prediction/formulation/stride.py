@@ -652,7 +652,7 @@ def turn_lean_rad(plan: GaitPlan, height_m: float = 0.0) -> float:
         return 0.0
     R, k = plan.radius_m, plan.speed_mps ** 2 / (gravity_mps2() * plan.radius_m)
     phi = float(np.arctan(k))
-    for _ in range(50):  # a contraction: |d/dphi| = k h cos(phi) / R cos^2(...) < 0.2 here
+    for _ in range(50):  # a contraction: its slope is at most k h / R (0.18 at 2 m/s, R = 1.5 m, h = 0.98 m)
         nxt = float(np.arctan(k * (1.0 - height_m * np.sin(phi) / R)))
         if abs(nxt - phi) < 1e-12:
             break
