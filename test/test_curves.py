@@ -1,10 +1,10 @@
-"""Cause and effect on a curved path (thesis ch. 5): the clockwise stride around the marker (R = 1.5 m), solved
-from the reference through the CLI, its physics audited from the bag, and what a curve does to the motion:
-the ground force points toward the turn centre and supplies the centre of mass's centripetal force, and the
-body leans into the turn as a whole, its trunk upright.
+"""Cause and effect on a curved path (thesis ch. 5): the clockwise and the counter-clockwise stride around the
+marker (R = 1.5 m), each solved from the reference through the CLI, its physics audited from the bag, and what a
+curve does to the motion: the ground force points toward the turn centre and supplies the centre of mass's
+centripetal force, and the body leans into the turn as a whole, its trunk upright.
 
-One direction only: a curve solve takes ~4 min on 2 cores. The counter-clockwise stride and the loaded curves
-are the load studies' (`jog-study run ccw_stride_loads`, docs/studies.md).
+A curve solve takes 2-4 min on 2 cores; the loaded curves are the load studies' (`jog-study run
+cw_stride_loads`, docs/studies.md).
 """
 from __future__ import annotations
 
@@ -20,11 +20,13 @@ from solves import solve_thesis_task
 RADIUS_M = 1.5
 
 
-@pytest.fixture(scope="module")
-def cw(tmp_path_factory):
-    out = tmp_path_factory.mktemp("cw")
-    summary, stderr = solve_thesis_task(out, "path=cw", f"radius_m={RADIUS_M}", "id=cw")
-    return summary, read_motion(out / "cw"), stderr
+@pytest.fixture(scope="module", params=["cw", "ccw"])
+def curve(request, tmp_path_factory):
+    """(the JSON summary, the recorded motion, stderr, the path) of the stride on the path."""
+    path = request.param
+    out = tmp_path_factory.mktemp(path)
+    summary, stderr = solve_thesis_task(out, f"path={path}", f"radius_m={RADIUS_M}", f"id={path}")
+    return summary, read_motion(out / path), stderr, path
 
 
 def _centre_of_mass(motion) -> np.ndarray:
@@ -34,17 +36,18 @@ def _centre_of_mass(motion) -> np.ndarray:
     return np.array([pin.centerOfMass(model, data, q[perm], False) for q in np.asarray(motion.q)])
 
 
-def test_the_cw_stride_solves_and_passes_the_audit(cw):
-    summary, motion, stderr = cw
-    assert "cached solution" not in stderr  # the session's only curve: a full solve from the reference
+def test_the_curved_stride_solves_and_passes_the_audit(curve):
+    summary, motion, stderr, path = curve
+    assert "cached solution" not in stderr  # the session's only stride on this path: a full solve
     turn = motion.stride_turn
-    assert turn is not None and turn.heading_change_rad < 0.0  # clockwise: the heading turns right
+    # clockwise: the heading turns right (negative about +z); counter-clockwise: left
+    assert turn is not None and np.sign(turn.heading_change_rad) == (-1.0 if path == "cw" else 1.0)
     report = audit_motion(motion, periodicity="stride")
     assert report.passed, report.text()
 
 
-def test_the_ground_force_points_toward_the_turn_centre_and_turns_the_centre_of_mass(cw):
-    _, motion, _ = cw
+def test_the_ground_force_points_toward_the_turn_centre_and_turns_the_centre_of_mass(curve):
+    _, motion, _, _ = curve
     toward = motion_metrics(motion)["toward_turn_centre"]
     for side in ("left", "right"):
         # inward through each stance; a few samples by a toe-off or strike carry < 0.2 BW (docs/formulation.md)
@@ -60,8 +63,8 @@ def test_the_ground_force_points_toward_the_turn_centre_and_turns_the_centre_of_
     assert toward["total_mean_bw"] == pytest.approx(need_bw, rel=0.1), (toward["total_mean_bw"], need_bw, r_com)
 
 
-def test_the_body_leans_into_the_turn_with_an_upright_trunk(cw):
-    _, motion, _ = cw
+def test_the_body_leans_into_the_turn_with_an_upright_trunk(curve):
+    _, motion, _, _ = curve
     com = _centre_of_mass(motion)
     c = np.asarray(motion.stride_turn.turn_centre_xy_m)
     r_com = np.linalg.norm(com[:, :2] - c, axis=1)
