@@ -12,7 +12,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from jog_prediction.analysis.audit import audit_motion, dof_permutation, load_urdf_model
+from jog_prediction.analysis.audit import audit_motion, dof_permutation, load_urdf_model, zmp_of_wrench
 from jog_prediction.analysis.metrics import motion_metrics
 from jog_prediction.bag import read_motion
 from solves import solve_thesis_task
@@ -29,11 +29,13 @@ def curve(request, tmp_path_factory):
     return summary, read_motion(out / path), stderr, path
 
 
-def _centre_of_mass(motion) -> np.ndarray:
+def _centre_of_mass(motion) -> tuple[np.ndarray, float]:
+    """The motion's centre of mass at each sample (pinocchio, from the bag's URDF) and the model's gravity."""
     model = load_urdf_model(motion.urdf)
     data = model.createData()
     perm = dof_permutation(model, motion.dof_names)
-    return np.array([pin.centerOfMass(model, data, q[perm], False) for q in np.asarray(motion.q)])
+    com = np.array([pin.centerOfMass(model, data, q[perm], False) for q in np.asarray(motion.q)])
+    return com, float(-model.gravity.linear[2])
 
 
 def test_the_curved_stride_solves_and_passes_the_audit(curve):
@@ -55,22 +57,21 @@ def test_the_ground_force_points_toward_the_turn_centre_and_turns_the_centre_of_
         assert toward[side]["fraction_toward"] >= 0.95, (side, toward[side])
     # Newton, recomputed: the inward force over the stride is what turns the centre of mass on its circle at the
     # stride's angular rate (its radius from pinocchio: a point mass on the 1.5 m path would need 0.272 BW)
-    com = _centre_of_mass(motion)
+    com, g = _centre_of_mass(motion)
     r_com = np.linalg.norm(com[:, :2] - np.asarray(motion.stride_turn.turn_centre_xy_m), axis=1).mean()
     omega = abs(motion.stride_turn.heading_change_rad) / motion.duration_s
-    g = -load_urdf_model(motion.urdf).gravity.linear[2]
     need_bw = omega ** 2 * r_com / g  # m omega^2 r in body weights (m g)
     assert toward["total_mean_bw"] == pytest.approx(need_bw, rel=0.1), (toward["total_mean_bw"], need_bw, r_com)
 
 
 def test_the_body_leans_into_the_turn_with_an_upright_trunk(curve):
     _, motion, _, _ = curve
-    com = _centre_of_mass(motion)
+    com, _ = _centre_of_mass(motion)
     c = np.asarray(motion.stride_turn.turn_centre_xy_m)
     r_com = np.linalg.norm(com[:, :2] - c, axis=1)
     w = motion.grf_left + motion.grf_right
     loaded = w[:, 2] > 0.05 * motion.body_weight_n
-    cop = np.stack([-w[loaded, 4], w[loaded, 3]], axis=1) / w[loaded, 2:3]
+    cop = zmp_of_wrench(w[loaded])[:, :2]
     r_cop = np.linalg.norm(cop - c, axis=1)
     # the line from the centre of pressure to the centre of mass leans toward the centre by about
     # atan(a / g) of the centre of mass's centripetal acceleration (12.8 deg here; 15.2 deg for v = 2 m/s on R)

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from jog_prediction.analysis.audit import audit_motion
+from jog_prediction.analysis.metrics import motion_metrics
 from jog_prediction.bag import read_motion
 from jog_prediction.formulation.settings import FormulationSettings
 from solves import solve_thesis_task
@@ -66,10 +67,6 @@ def gun(solved, tmp_path_factory):
     return summary, read_motion(out / "left_hand_gun"), stderr
 
 
-def _peak_abs(motion, dof: str) -> float:
-    return float(np.abs(np.asarray(motion.tau)[:, motion.dof_names.index(dof)]).max())
-
-
 def test_the_gun_in_the_left_hand_loads_the_left_arm_and_the_motion_passes_the_audit(solved, gun):
     _, base, _, _ = solved
     summary, armed, stderr = gun
@@ -79,8 +76,9 @@ def test_the_gun_in_the_left_hand_loads_the_left_arm_and_the_motion_passes_the_a
     assert report.passed, report.text()
     # the 3.4 kg held ~0.3 m in front of the elbow weighs ~10 N*m on it, more as the arm swings: the left
     # elbow's and shoulder's peak torques grow, the right arm's stay within a few N*m
-    for dof, more in (("LeftElbow_FlexionExtension", 15.0), ("LeftShoulder_ExtensionForwardFlexion", 5.0)):
-        t0, t1 = _peak_abs(base, dof), _peak_abs(armed, dof)
-        assert t1 > t0 + more, f"{dof} peak |torque| {t0:.1f} -> {t1:.1f} N*m"
-    t0, t1 = _peak_abs(base, "RightElbow_FlexionExtension"), _peak_abs(armed, "RightElbow_FlexionExtension")
+    p0, p1 = (motion_metrics(m)["peak_torque"] for m in (base, armed))
+    for joint, more in (("left_elbow", 15.0), ("left_shoulder", 5.0)):
+        t0, t1 = p0[joint]["peak_abs_nm"], p1[joint]["peak_abs_nm"]
+        assert t1 > t0 + more, f"{joint} peak |torque| {t0:.1f} -> {t1:.1f} N*m"
+    t0, t1 = p0["right_elbow"]["peak_abs_nm"], p1["right_elbow"]["peak_abs_nm"]
     assert abs(t1 - t0) < 10.0, f"right elbow peak |torque| {t0:.1f} -> {t1:.1f} N*m"
