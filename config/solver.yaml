@@ -118,6 +118,16 @@ formulation:
   # 1e-3), and the curves' full solve takes 850-1,140 iterations.
   cached_start_effort_hessian: exact
   cached_start_max_iter: 1000
+  # A cached start whose point already nearly holds the new task's rows (largest violation <= this; a small change
+  # of the task) runs with IPOPT's barrier parameter starting at cached_start_mu_init instead of ipopt_warm_start's
+  # 1e-3. From 1e-3 IPOPT first moved away from the solution it started at and converged anew: the 40 lb stride's
+  # solution as the start of a 10 % heavier backpack (violation 0.053) took 74 iterations (56.3 s) with 1e-3,
+  # 9 (9.4 s, audit 14/14, a lower objective) with 1e-5; with 1e-6 and 1e-7 it converged in 26 and 46 to a
+  # solution whose right ankle eversion peaked between nodes at 1.03x its effort (audit failed). Far starts keep
+  # 1e-3: from the unloaded solution (violation 1.9 for 40 lb, 9.6 for the 3.4 kg gun) 1e-5 took 98 and 97
+  # iterations, 1e-3 63 and 69 (session 14, bench/replan.py and docs/formulation.md "Speed (session 14)").
+  cached_start_mu_init: 1.0e-5
+  cached_start_near_violation: 0.25
 
 stages:
   # thesis sec. 4.1.4: stage 1 tracking only (w1 = 1) gives a kinematic solution; stage 2 starts from it

@@ -134,6 +134,25 @@ def predict(task: JogTask, progress: ProgressFn | None = None, sample_rate_hz: f
         return Prediction(task=task, summary=summary, plan=plan)
     motion = sample_motion(problem, solution.x, summary, task.id, rate_hz=sample_rate_hz)
     report = audit_motion(motion, periodicity="stride")
+    if not report.passed and solution.summary.extra.get("cached_start") == "used":
+        # A cached start can converge to another local solution than the staged solve from the reference, and
+        # one whose torques or centre of pressure leave their limits between the nodes (config/solver.yaml,
+        # cached_start_near_violation): the full solve decides, in the time that is left.
+        left = task.solver.max_time_s - (time.perf_counter() - started)
+        if left > 0.0:
+            why = f"its solution failed the audit ({report.failure_reason()}); solved from the reference"
+            cached = summary
+            solution = solve_stride(problem, progress, max_wall_time_s=left)
+            summary = dataclasses.replace(
+                solution.summary, task_id=task.id, stages=cached.stages + solution.summary.stages,
+                iterations=cached.iterations + solution.summary.iterations,
+                wall_time_s=cached.wall_time_s + solution.summary.wall_time_s,
+                extra={**solution.summary.extra, "cached_start": why, "step_length_m": plan.step_length_m,
+                       "stride_time_s": plan.stride_time_s, "speed_mps": plan.speed_mps})
+            if not summary.success:
+                return Prediction(task=task, summary=summary, plan=plan)
+            motion = sample_motion(problem, solution.x, summary, task.id, rate_hz=sample_rate_hz)
+            report = audit_motion(motion, periodicity="stride")
     if not report.passed:
         summary = dataclasses.replace(summary, success=False, message="IPOPT converged but the physics audit fails: " + report.failure_reason())
         return Prediction(task=task, summary=summary, plan=plan, audit=report)

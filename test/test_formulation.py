@@ -827,7 +827,9 @@ def test_a_start_from_a_cached_solution_uses_its_own_effort_hessian_and_iteratio
     cfg = yaml.safe_load(config_path("solver.yaml").read_text())
     for key, bad, match in (("cached_start_effort_hessian", "newton", "cached_start_effort_hessian"),
                             ("cached_start_max_iter", 0, "cached_start_max_iter"),
-                            ("cached_start_max_iter", 2.5, "cached_start_max_iter")):
+                            ("cached_start_max_iter", 2.5, "cached_start_max_iter"),
+                            ("cached_start_mu_init", "1e-5", "write 1.0e-5"),
+                            ("cached_start_near_violation", -0.1, "cached_start_near_violation")):
         cfg["formulation"][key] = bad
         path = tmp_path / "solver.yaml"
         path.write_text(yaml.safe_dump(cfg))

@@ -39,6 +39,22 @@ def test_the_loaded_task_starts_from_the_unloaded_solution_and_passes_the_audit(
     assert report.passed, report.text()
 
 
+def test_a_ten_percent_heavier_backpack_re_plans_from_the_40_lb_solution_near_it(loaded, tmp_path):
+    """A small change of the task starts from a point that nearly holds its rows: IPOPT's barrier parameter starts
+    small there (config/solver.yaml cached_start_mu_init, cached_start_near_violation), and the last stage
+    converges in a few iterations (session 14: 9, against 74 with the far starts' 1e-3) to a motion that passes
+    the audit."""
+    settings = FormulationSettings.load()
+    kg = round(1.1 * BACKPACK_40LB_KG, 3)
+    summary, stderr = solve_thesis_task(tmp_path, f"loads.backpack_kg={kg}", "id=backpack_44lb")
+    assert "from the cached solution with backpack 18.14 kg, left hand 0 kg" in stderr
+    assert f"mu_init {settings.cached_start_mu_init:g}" in stderr, stderr[-2000:]
+    assert "[kinematic]" not in stderr  # no fall-back to the staged solve
+    assert summary["iterations"] <= 30
+    report = audit_motion(read_motion(tmp_path / "backpack_44lb"), periodicity="stride")
+    assert report.passed, report.text()
+
+
 def _spine_flexion_deg(motion) -> np.ndarray:
     """Sum over the four spine levels of flexion (the model's ExtensionFlexion is + for extension)."""
     cols = [motion.dof_names.index(f"{level}_ExtensionFlexion")

@@ -35,7 +35,8 @@ def test_the_key_follows_the_problem_not_the_time_limit(base):
                                                                               max_wall_time_s=5.0))) == problem_key(base)
     # nor the options of a start from the cache (solver/ipopt.py _for_cached_start): the same NLP
     assert problem_key(dataclasses.replace(base, settings=dataclasses.replace(
-        base.settings, cached_start_max_iter=7, cached_start_effort_hessian="gauss_newton"))) == problem_key(base)
+        base.settings, cached_start_max_iter=7, cached_start_effort_hessian="gauss_newton", cached_start_mu_init=1e-2,
+        cached_start_near_violation=0.5))) == problem_key(base)
     others = [_problem(backpack_kg=18.14), _problem(speed_mps=2.2), _problem(nodes=5),
               dataclasses.replace(base, settings=dataclasses.replace(base.settings, torque_margin=0.05))]
     keys = {problem_key(p) for p in others}
@@ -86,3 +87,41 @@ def test_a_task_with_other_loads_starts_from_the_nearest_stored_loads(base, tmp_
     # a file of the old format (no structure) is skipped, not an error
     np.savez(tmp_path / "stride_old.npz", x=unloaded.x, lam_x=unloaded.lam_x, lam_g=unloaded.lam_g)
     assert cache.load_nearest(target) is not None
+
+
+@pytest.mark.parametrize("first_start", ["used", "none"])
+def test_a_cached_start_whose_motion_fails_the_audit_is_solved_again_from_the_reference(monkeypatch, tmp_path,
+                                                                                      first_start):
+    """pipeline.predict: a start from a cached solution can converge to a local solution whose torques or centre of
+    pressure leave their limits between the nodes; the staged solve from the reference then decides. A solve from
+    the reference whose motion fails is not repeated. IPOPT is replaced by a stand-in that returns the problem's
+    initial guess (the reference fit: it fails the real audit, which runs on its samples) and says how it started."""
+    from jog_msgs_py.task import load_task, thesis_task_path
+    from jog_prediction import pipeline
+    from jog_prediction.motion import SolveStage, SolveSummary
+    from jog_prediction.solver.ipopt import StrideSolution
+
+    calls = []
+
+    def stand_in(problem, progress=None, max_wall_time_s=None, warm=None):
+        calls.append({"warm": warm is not None, "time": max_wall_time_s})
+        how = first_start if len(calls) == 1 else "none"
+        stage = SolveStage(f"stand-in {len(calls)}", {"tracking": 0.5, "effort": 0.5}, True, "Solve_Succeeded",
+                           10 * len(calls), 1.0, 0.0, 0.0)
+        summary = SolveSummary("", True, "", {"tracking": 0.0, "effort": 0.0}, 0.0, stage.iterations, 1.0, (stage,),
+                               extra={"cached_start": how})
+        return StrideSolution(problem.x0.copy(), summary)
+
+    monkeypatch.setattr(pipeline, "solve_stride", stand_in)
+    task = load_task(str(thesis_task_path()), ["id=fallback"])
+    result = pipeline.predict(task, cache=SolutionCache(tmp_path))
+    assert not result.success and "the physics audit fails" in result.summary.message
+    if first_start == "none":
+        assert len(calls) == 1
+        return
+    assert len(calls) == 2 and calls[1]["warm"] is False and 0.0 < calls[1]["time"] <= task.solver.max_time_s
+    s = result.summary
+    assert s.extra["cached_start"].startswith("its solution failed the audit (")
+    assert s.extra["cached_start"].endswith("; solved from the reference")
+    assert [st.name for st in s.stages] == ["stand-in 1", "stand-in 2"] and s.iterations == 30
+    assert s.wall_time_s == pytest.approx(2.0)

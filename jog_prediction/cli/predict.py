@@ -53,7 +53,13 @@ def main(argv: list[str] | None = None) -> int:
     cached = result.summary.extra.get("cached_start", "none")
     if cached == "used":
         # of this task, or of the same problem with other loads (the stage's name says which)
-        print("jog-predict: started from a cached solution (--no-cache solves from the reference)", file=sys.stderr)
+        extra = result.summary.extra
+        near = (f": its largest row violation on this task {extra['cached_start_violation']:.3g}, IPOPT's mu_init "
+                f"{extra['cached_start_mu_init']:g}" if "cached_start_violation" in extra else "")
+        print(f"jog-predict: started from a cached solution{near} (--no-cache solves from the reference)",
+              file=sys.stderr)
+    elif "failed the audit" in cached:
+        print(f"jog-predict: started from a cached solution, but {cached}", file=sys.stderr)
     elif "failed" in cached:
         print(f"jog-predict: the cached solution of this task did not converge: {cached}", file=sys.stderr)
     elif cached != "none":

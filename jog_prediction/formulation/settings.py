@@ -74,6 +74,8 @@ class FormulationSettings:
     # solution already; and the most IPOPT iterations it may take before the full staged solve takes over
     cached_start_effort_hessian: str = "exact"
     cached_start_max_iter: int = 1000
+    cached_start_mu_init: float = 0.0  # IPOPT's initial barrier parameter from a near start; 0: ipopt_warm_start's
+    cached_start_near_violation: float = 0.0  # a near start's largest row violation on the new task
     # The one-step formulation (thesis ch. 3): the stages of its left step and of its right step (their nodes
     # counted per stride, like ``nodes``: a step takes half), and the acceleration slack of its boundary rows
     step_left_stages: tuple[StageSettings, ...] = ()
@@ -166,6 +168,13 @@ class FormulationSettings:
             if not (isinstance(kwargs["cached_start_max_iter"], int) and kwargs["cached_start_max_iter"] >= 1):
                 raise ValueError("config/solver.yaml: cached_start_max_iter must be an integer >= 1, got "
                                  f"{kwargs['cached_start_max_iter']!r}")
+        for key in ("cached_start_mu_init", "cached_start_near_violation"):
+            if key in kwargs:
+                value = kwargs[key]
+                if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0.0 <= float(value) < 1.0:
+                    raise ValueError(f"config/solver.yaml: {key} must be a number in [0, 1) (YAML reads 1e-5 as "
+                                     f"text: write 1.0e-5), got {value!r}")
+                kwargs[key] = float(value)
         for key in ("vertical_load_peak_window", "fore_aft_switch_window"):
             if key not in kwargs:
                 continue

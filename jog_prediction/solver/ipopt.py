@@ -97,9 +97,11 @@ class _Instance:
     cold: ca.Function
     warm: ca.Function
     ng: int
+    near: ca.Function | None = None  # the warm solver with cached_start_mu_init (a cached start near feasibility)
 
 
-def _instance(problem: StrideProblem, budget: float, report, rows: np.ndarray | None = None) -> _Instance:
+def _instance(problem: StrideProblem, budget: float, report, rows: np.ndarray | None = None,
+              near_mu_init: float = 0.0) -> _Instance:
     nlp = StrideNLP(problem, rows=rows)
     X, w, f, g = nlp.expressions()
     lbg, ubg = nlp.bounds()
@@ -120,7 +122,13 @@ def _instance(problem: StrideProblem, budget: float, report, rows: np.ndarray | 
         wo = dict(opts)
         wo.update({f"ipopt.{k}": v for k, v in warm_opts.items()})
         warm = ca.nlpsol(name + "_warm", "ipopt", {"x": X, "p": w, "f": f, "g": g}, wo)
-    return _Instance(problem, nlp, cb, cold, warm, int(g.shape[0]))
+    near = None
+    if near_mu_init > 0.0:
+        no = dict(opts)
+        no.update({f"ipopt.{k}": v for k, v in warm_opts.items()})
+        no["ipopt.mu_init"] = near_mu_init
+        near = ca.nlpsol(name + "_near", "ipopt", {"x": X, "p": w, "f": f, "g": g}, no)
+    return _Instance(problem, nlp, cb, cold, warm, int(g.shape[0]), near)
 
 
 FROM_CACHE = " (from a cached solution)"
@@ -203,7 +211,8 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
         rows = StrideNLP.bounded_rows(variants[n, cached], st.constraints, st.torque_limit_scale)
         key = (n, cached, rows.tobytes())
         if key not in instances:
-            instances[key] = _instance(variants[n, cached], budget, report, rows)
+            instances[key] = _instance(variants[n, cached], budget, report, rows,
+                                       problem.settings.cached_start_mu_init if cached else 0.0)
         return instances[key]
 
     if not problem.settings.stages:
@@ -224,6 +233,7 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
     state["t0"] = t_start
 
     x = problem.x0.copy()
+    start_violation, start_mu = float("nan"), 0.0
     lam_x = np.zeros_like(x)
     lam_g_full = np.zeros(0)
     previous: _Instance | None = None
@@ -255,6 +265,14 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
         if start is not None:
             args.update(lam_x0=start.lam_x, lam_g0=start.lam_g[nlp.kept])
             run = inst.warm
+            # A start that nearly holds the new task's rows (a small change of the task) keeps its barrier
+            # parameter small: from mu_init 1e-3 IPOPT first moved away from the solution it started at and
+            # converged anew (config/solver.yaml, cached_start_near_violation).
+            g0 = nlp.g_value(start.x)
+            start_violation = float(np.max(np.concatenate([[0.0], lbg_s - g0, g0 - ubg_s])))
+            if inst.near is not None and start_violation <= problem.settings.cached_start_near_violation:
+                run = inst.near
+                start_mu = problem.settings.cached_start_mu_init
         elif previous is not None and previous.problem is inst.problem:
             # same time grid: the previous multipliers belong to the same rows (0 for rows it did not bound);
             # the lifted variables' bound multipliers are dropped (held fixed before, free now, or free both).
@@ -352,7 +370,10 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
         n_variables=int(problem.n_variables),
         n_constraints=inst.ng,
         extra={"setup_s": setup_s, "nodes": int(len(inst.problem.node_times)), "nlp_variables": int(inst.nlp.nx),
-               "cached_start": "used" if start is not None else "none"},
+               "cached_start": "used" if start is not None else "none",
+               **({"cached_start_violation": start_violation,
+                   "cached_start_mu_init": start_mu or dict(problem.settings.ipopt_warm_start).get("mu_init", 0.1)}
+                  if start is not None else {})},
     )
     final = WarmStart(x_full, lam_x, lam_g_full) if success else None
     return StrideSolution(x, summary, tuple(stage_x), final)

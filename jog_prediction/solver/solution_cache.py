@@ -55,7 +55,8 @@ def problem_key(problem: StrideProblem) -> str:
     h = hashlib.sha256()
     # how a solve runs, not what it solves: the time limit and the cached start's own options
     settings = dataclasses.replace(problem.settings, max_wall_time_s=0.0, cached_start_effort_hessian="",
-                                   cached_start_max_iter=0)
+                                   cached_start_max_iter=0, cached_start_mu_init=0.0,
+                                   cached_start_near_violation=0.0)
     for part in (f"format {FORMAT}", problem.human.to_urdf(), repr(problem.plan), repr(settings)):
         h.update(part.encode())
         h.update(b"\0")
@@ -83,7 +84,8 @@ def structure_key(problem: StrideProblem) -> str:
     h = hashlib.sha256()
     # how a solve runs, not what it solves: the time limit and the cached start's own options
     settings = dataclasses.replace(problem.settings, max_wall_time_s=0.0, cached_start_effort_hessian="",
-                                   cached_start_max_iter=0)
+                                   cached_start_max_iter=0, cached_start_mu_init=0.0,
+                                   cached_start_near_violation=0.0)
     for part in (f"format {FORMAT}", repr(problem.human.subject), repr(problem.human.dof_names), repr(problem.plan),
                  repr(settings)):
         h.update(part.encode())
