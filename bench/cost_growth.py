@@ -4,11 +4,11 @@
 
 One full staged solve (from the reference, nothing cached) per setting, each varying one thing from
 config/solver.yaml: the last stage's uniform time nodes (where the solve spends most of its time; the event
-refinements add the same nodes to every grid), or the control points per DOF (at the default grids). Each line:
-the dynamic and kinematic nodes of the last stage, the variables, the iterations per stage, the last stage's
-time per iteration, the total wall time (set-up included) and the physics audit of the result (pinocchio;
-a run that does not converge is reported with IPOPT's reason). A machine probe
-before and after (bench/solve_stride.py's) says how fast the machine was meanwhile.
+refinements add the same nodes to every grid), or the control points per DOF (at the default grids). Each
+line: the last stage's dynamic and kinematic nodes and variables (control points and lifted wrenches), the
+iterations per stage, the last stage's time per iteration, the total wall time (set-up included) and the
+physics audit of the result (pinocchio; a run that does not converge is reported with IPOPT's reason). A
+machine probe before and after (bench/solve_stride.py's) says how fast the machine was meanwhile.
 """
 from __future__ import annotations
 
@@ -44,7 +44,8 @@ def _run(label: str, settings: FormulationSettings, max_time_s: float) -> None:
     s = sol.summary
     per_stage = " / ".join(str(st.iterations) for st in s.stages)
     st = s.stages[-1] if s.stages else None
-    per_it = f"{st.wall_time_s / st.iterations * 1e3:.0f} ms" if st and st.iterations else "-"
+    # the last stage that ran (a run that failed early: that stage's)
+    per_it = f"{st.name} {st.wall_time_s / st.iterations * 1e3:.0f} ms" if st and st.iterations else "-"
     if s.success:
         report = audit_motion(sample_motion(problem, sol.x, s, "bench"), periodicity="stride")
         audit = f"{sum(c.passed for c in report.checks)}/{len(report.checks)}" + (
@@ -52,8 +53,8 @@ def _run(label: str, settings: FormulationSettings, max_time_s: float) -> None:
     else:
         audit = f"no solution: {s.message}"
     print(f"{label:<24} last stage {len(last_grid.node_times):3d} dynamic / {len(last_grid.groups[1].times):3d} "
-          f"kinematic nodes, {problem.n_lifted_variables} variables; iterations {per_stage}; last stage "
-          f"{per_it}/iteration; total {s.wall_time_s:.1f} s; audit {audit}", flush=True)
+          f"kinematic nodes, {last_grid.n_lifted_variables} variables; iterations {per_stage}; {per_it}/iteration; "
+          f"total {s.wall_time_s:.1f} s; audit {audit}", flush=True)
 
 
 def main() -> None:

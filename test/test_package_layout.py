@@ -191,3 +191,13 @@ def test_ros2_run_jog_model_summary_from_install(colcon_install, tmp_path, monke
     assert len(DOF_NAMES) == 55
     missing = [n for n in DOF_NAMES if n not in run.stdout]
     assert not missing, f"jog-model summary does not print the DOF names {missing}:\n{run.stdout}"
+
+
+@pytest.mark.parametrize("script", sorted(p.name for p in (ROOT / "bench").glob("*.py")))
+def test_every_bench_script_starts(script):
+    """`make bench` runs each bench/*.py (long solves: not in the suite); each must at least import what it uses
+    and parse its arguments."""
+    proc = subprocess.run([sys.executable, str(ROOT / "bench" / script), "--help"], capture_output=True, text=True,
+                          timeout=300, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "usage:" in proc.stdout

@@ -9,9 +9,11 @@ pipeline audits every solution). A start that does not converge falls back to th
 
 A task not solved before but differing from a stored one only in its loads (backpack, hand: the thesis's load
 studies) starts the same way from the stored solution with the nearest loads (``load_nearest``): the
-variables, rows and time grid are the same, only the masses differ. (From the unloaded thesis task, the 40 lb
-backpack's last stage converged in 44 iterations; a 10 % faster speed moves the time grid, and its start
-from the 2 m/s solution was slower than a fresh solve, so other changes start fresh.)
+variables, rows and time grid are the same, only the masses differ. (From the unloaded thesis task the 40 lb
+backpack's last stage converges in 63 iterations, a 10 % heavier one from the 40 lb solution in 9: a start that
+nearly holds its task's rows runs with a small barrier parameter, solver/ipopt.py. A 10 % faster speed moves the
+time grid: a start mapped from the 2 m/s solution converged in 70-81 iterations, against 378 from the reference,
+but to motions that fail the audit (session 14), so other changes start fresh.)
 
 Where: ``$JOG_PREDICTION_CACHE/solutions`` (default ``~/.cache/jog_prediction/solutions``), one ``.npz`` per
 key, written to a temporary name and renamed (concurrent solves never read half a file).
