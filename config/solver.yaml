@@ -125,7 +125,7 @@ formulation:
   # 9 (9.4 s, audit 14/14, a lower objective) with 1e-5; with 1e-6 and 1e-7 it converged in 26 and 46 to a
   # solution whose right ankle eversion peaked between nodes at 1.03x its effort (audit failed). Far starts keep
   # 1e-3: from the unloaded solution (violation 1.9 for 40 lb, 9.6 for the 3.4 kg gun) 1e-5 took 98 and 97
-  # iterations, 1e-3 63 and 69 (session 14, bench/replan.py and docs/formulation.md "Speed (session 14)").
+  # iterations, 1e-3 63 and 69 (session 14: docs/formulation.md "Speed (session 14)"; bench/replan.py times it).
   cached_start_mu_init: 1.0e-5
   cached_start_near_violation: 0.25
 
