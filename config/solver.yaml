@@ -245,13 +245,10 @@ ipopt:
   # No maximum-weight matching before the ordering (MUMPS ICNTL(6), default 7 = automatic): on the final stage's KKT
   # system (13.7k rows, 1.36M nonzeros) the search direction took 1.2 s per iteration with it, 0.3-0.5 s without.
   mumps_permuting_scaling: 0
-  # No scaling of the KKT matrix inside MUMPS (ICNTL(8), default 77 = automatic, recomputed at every factorisation,
-  # of which the last stage makes ~2 per iteration: 58 of its 70 iterations need an inertia correction). The last
-  # stage alone from the ground stage's solution (69 iterations, the same solution to the printed digits): 37.5 s
-  # against 42.4 / 39.1 s before and after it; the whole stride 72.5 s against 78.0 s, 219 iterations each (session 14).
-  # With fast_step_computation and mumps_pivtol 1e-8 as well the last stage alone took 34.3 s, but the staged solve
-  # 224 iterations (72.4 s): not kept.
-  mumps_scaling: 0
+  # MUMPS's own scaling (ICNTL(8)) stays at its default (77, automatic): without it (mumps_scaling: 0) the straight
+  # stride took 72.5 s against 78.0 s (the same 219 iterations and solution), but the one-step formulation took
+  # another path, 592 s in the suite against 320 s, to a joined stride whose position jumped 0.40 rad at the
+  # junction (test_step.py); session 14, docs/formulation.md "Speed (session 14)".
   print_level: 0
 
 # The stages after the first start from the previous stage's solution and multipliers. Without these, IPOPT pushed
