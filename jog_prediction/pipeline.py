@@ -127,9 +127,7 @@ def predict(task: JogTask, progress: ProgressFn | None = None, sample_rate_hz: f
         return _predict_steps(task, progress, sample_rate_hz, cache, started)
     human, plan, problem = _problem_for(task)
     solution = _solve(problem, progress, task.solver.max_time_s, cache)
-    summary = dataclasses.replace(solution.summary, task_id=task.id,
-                                  extra={**solution.summary.extra, "step_length_m": plan.step_length_m,
-                                         "stride_time_s": plan.stride_time_s, "speed_mps": plan.speed_mps})
+    summary = dataclasses.replace(solution.summary, task_id=task.id, extra={**solution.summary.extra, **_plan_extra(plan)})
     if not summary.success:
         return Prediction(task=task, summary=summary, plan=plan)
     motion = sample_motion(problem, solution.x, summary, task.id, rate_hz=sample_rate_hz)
@@ -147,8 +145,7 @@ def predict(task: JogTask, progress: ProgressFn | None = None, sample_rate_hz: f
                 solution.summary, task_id=task.id, stages=cached.stages + solution.summary.stages,
                 iterations=cached.iterations + solution.summary.iterations,
                 wall_time_s=cached.wall_time_s + solution.summary.wall_time_s,
-                extra={**solution.summary.extra, "cached_start": why, "step_length_m": plan.step_length_m,
-                       "stride_time_s": plan.stride_time_s, "speed_mps": plan.speed_mps})
+                extra={**solution.summary.extra, **_plan_extra(plan), "cached_start": why})
             if not summary.success:
                 return Prediction(task=task, summary=summary, plan=plan)
             motion = sample_motion(problem, solution.x, summary, task.id, rate_hz=sample_rate_hz)
@@ -159,6 +156,11 @@ def predict(task: JogTask, progress: ProgressFn | None = None, sample_rate_hz: f
     motion = dataclasses.replace(motion, summary=summary)
     _store(cache, problem, solution)
     return Prediction(task=task, summary=summary, motion=motion, plan=plan, audit=report)
+
+
+def _plan_extra(plan: GaitPlan) -> dict[str, float]:
+    """The plan's numbers a stride's summary carries."""
+    return {"step_length_m": plan.step_length_m, "stride_time_s": plan.stride_time_s, "speed_mps": plan.speed_mps}
 
 
 def _solve(problem: StrideProblem, progress: ProgressFn | None, max_time_s: float,

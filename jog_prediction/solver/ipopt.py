@@ -112,22 +112,17 @@ def _instance(problem: StrideProblem, budget: float, report, rows: np.ndarray | 
                  "grad_f": grad_f, "jac_g": jac_g, "hess_lag": hess_lag,
                  "calc_lam_p": False, "calc_lam_x": False})
     name = f"stride_{len(problem.node_times)}"
-    cold = ca.nlpsol(name, "ipopt", {"x": X, "p": w, "f": f, "g": g}, opts)
+
+    def solver(suffix: str, extra: dict) -> ca.Function:
+        return ca.nlpsol(name + suffix, "ipopt", {"x": X, "p": w, "f": f, "g": g}, {**opts, **extra})
+
+    cold = solver("", {})
     # Later stages start from the previous stage's primal-dual solution. IPOPT's default start pushes every
     # variable away from its bounds (control points sit on joint limits), which broke the velocity
     # continuity rows by ~4 rad/s at each stage's first iterate; the warm-start options keep the point.
-    warm_opts = dict(problem.settings.ipopt_warm_start)
-    warm = cold
-    if warm_opts:
-        wo = dict(opts)
-        wo.update({f"ipopt.{k}": v for k, v in warm_opts.items()})
-        warm = ca.nlpsol(name + "_warm", "ipopt", {"x": X, "p": w, "f": f, "g": g}, wo)
-    near = None
-    if near_mu_init > 0.0:
-        no = dict(opts)
-        no.update({f"ipopt.{k}": v for k, v in warm_opts.items()})
-        no["ipopt.mu_init"] = near_mu_init
-        near = ca.nlpsol(name + "_near", "ipopt", {"x": X, "p": w, "f": f, "g": g}, no)
+    warm_opts = {f"ipopt.{k}": v for k, v in problem.settings.ipopt_warm_start}
+    warm = solver("_warm", warm_opts) if warm_opts else cold
+    near = solver("_near", {**warm_opts, "ipopt.mu_init": near_mu_init}) if near_mu_init > 0.0 else None
     return _Instance(problem, nlp, cb, cold, warm, int(g.shape[0]), near)
 
 
