@@ -19,7 +19,6 @@ pipeline audits every solution with pinocchio). Then the median per case. A mach
 from __future__ import annotations
 
 import argparse
-import os
 import shutil
 import statistics
 import sys
@@ -55,25 +54,26 @@ def main() -> None:
     print(_machine_probe())
     work = Path(tempfile.mkdtemp(prefix="jog_replan_"))
     base_cache = work / "base"
-    # the unloaded stride from the reference first, then the base load from it (as the load studies run)
-    for kg in dict.fromkeys((0.0, args.base_backpack_kg)):
-        base = load_task(str(thesis_task_path()), [f"loads.backpack_kg={kg}", f"solver.max_time_s={args.max_time_s}"])
-        pred = predict(base, cache=SolutionCache(base_cache))
-        print(_line(f"base, backpack {kg:g} kg", pred), flush=True)
-        if not pred.summary.success:
-            raise SystemExit("a base task did not solve: no re-plan to measure")
     limit = f"solver.max_time_s={args.max_time_s}"
     cases = {  # each from its base: the loaded stride, and the unloaded one
         "load +10 %": [f"loads.backpack_kg={args.base_backpack_kg * 1.1:.4f}", limit],
-        "speed +10 %": ["loads.backpack_kg=0", f"speed_mps={base.speed_mps * 1.1:.4f}", limit],
+        "speed +10 %": ["loads.backpack_kg=0", f"speed_mps={load_task(str(thesis_task_path())).speed_mps * 1.1:.4f}",
+                        limit],
     }
     times: dict[str, list[float]] = {}
     try:
+        # the unloaded stride from the reference first, then the base load from it (as the load studies run)
+        for kg in dict.fromkeys((0.0, args.base_backpack_kg)):
+            base = load_task(str(thesis_task_path()), [f"loads.backpack_kg={kg}", limit])
+            pred = predict(base, cache=SolutionCache(base_cache))
+            print(_line(f"base, backpack {kg:g} kg", pred), flush=True)
+            if not pred.summary.success:
+                raise SystemExit("a base task did not solve: no re-plan to measure")
         for name, overrides in cases.items():
             task = load_task(str(thesis_task_path()), overrides)
             for run in range(args.repeat):
                 cache_dir = work / f"run_{name.split()[0]}_{run}"
-                shutil.copytree(base_cache, cache_dir)  # only the base solution in it, every time
+                shutil.copytree(base_cache, cache_dir)  # the base solutions only, every time
                 pred = predict(task, cache=SolutionCache(cache_dir))
                 print(_line(f"{name} run {run + 1}", pred), flush=True)
                 times.setdefault(name, []).append(pred.summary.wall_time_s)
@@ -86,5 +86,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    os.environ.setdefault("PYTHONUNBUFFERED", "1")
     main()
