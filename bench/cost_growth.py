@@ -33,7 +33,8 @@ from jog_prediction.solver.ipopt import load_ipopt_plugin, sample_motion, solve_
 
 def _run(label: str, settings: FormulationSettings, max_time_s: float) -> None:
     task = load_task(str(thesis_task_path()))
-    human = build_human_model(Subject(task.subject.stature_m, task.subject.mass_kg, task.subject.sex),
+    human = build_human_model(Subject(task.subject.stature_m, task.subject.mass_kg, task.subject.sex,
+                                       task.subject.strength_scale),
                               Loads(task.loads.backpack_kg, task.loads.left_hand_kg))
     plan = make_gait_plan(**task.gait_plan_kwargs(), foot_layout=FootLayout.from_model(human))
     ref = load_reference_stride(human)

@@ -84,7 +84,8 @@ def main() -> None:
     print(_machine_probe())
     task = load_task(str(thesis_task_path()))
     t0 = time.perf_counter()
-    human = build_human_model(Subject(task.subject.stature_m, task.subject.mass_kg, task.subject.sex),
+    human = build_human_model(Subject(task.subject.stature_m, task.subject.mass_kg, task.subject.sex,
+                                       task.subject.strength_scale),
                               Loads(task.loads.backpack_kg, task.loads.left_hand_kg))
     plan = make_gait_plan(**task.gait_plan_kwargs(), foot_layout=FootLayout.from_model(human))
     ref = load_reference_stride(human)

@@ -10,10 +10,10 @@ spells the default task out.
 Limits are not invented here: speed (per gait), skill level, stature and step length (as fractions of stature)
 come from config/gait.yaml through the gait plan's own loader; defaults of the solver block from
 config/solver.yaml; the subject defaults from config/model_geometry.yaml ``reference``; the id rule is the bag
-writer's ``validate_bag_id``. The subject mass (10..300 kg, ``model/anthropometry.py``) and the load masses
-(0..100 kg, ``model/builder.py`` ``Loads``) are mirrored, because importing the model would import pinocchio;
-test/test_task_schema.py checks that they agree. The few ranges that are the schema's own (marker, radius,
-solver block) are marked "assumption" in ``schema_table()``.
+writer's ``validate_bag_id``. The subject mass (10..300 kg, ``model/anthropometry.py``), the strength scale
+(0.25..4, ``model/limits.py``) and the load masses (0..100 kg, ``model/builder.py`` ``Loads``) are mirrored,
+because importing the model would import pinocchio; test/test_task_schema.py checks that they agree. The few
+ranges that are the schema's own (marker, radius, solver block) are marked "assumption" in ``schema_table()``.
 
 Note on loads: the thesis's SANTOS jogs with a gun in his left hand (sec. 3.1, 4.1, 5.1) whose mass the thesis
 does not state, so ``loads.left_hand_kg`` defaults to 0 (no hand load) and the default task is the unloaded
@@ -52,6 +52,7 @@ OVERRIDE_FIELD = "--set"  # the "field" of a malformed override (no key=value)
 SEXES = ("male", "female")  # model/anthropometry.py Sex
 MASS_RANGE_KG = (10.0, 300.0)  # model/anthropometry.py segment_table
 LOAD_RANGE_KG = (0.0, 100.0)  # model/builder.py Loads
+STRENGTH_SCALE_RANGE = (0.25, 4.0)  # model/limits.py STRENGTH_SCALE_RANGE
 # The schema's own ranges (assumptions, documented in schema_table()).
 MARKER_ABS_MAX_M = 1000.0
 RADIUS_RANGE_M = (0.5, 100.0)
@@ -359,12 +360,18 @@ class SubjectSpec:
                               "range: model/anthropometry.py", "number (kg)")
     sex: str = _default(lambda c: c.default_sex, "de Leva table", "'male' | 'female'",
                         "config/model_geometry.yaml reference (SANTOS)", "string")
+    strength_scale: float = _fixed(1.0, "joint strength relative to a reference subject of this mass: every "
+                                        "torque limit x this factor",
+                                   f"{_fmt(STRENGTH_SCALE_RANGE[0])}..{_fmt(STRENGTH_SCALE_RANGE[1])}",
+                                   "1: config/torque_limits.yaml's strengths (the thesis states none); range: "
+                                   "model/limits.py", "number")
 
     def __post_init__(self) -> None:
         lim = task_limits()
         _set(self, "stature_m", _ranged("stature_m", self.stature_m, *lim.stature_m, "m"))
         _set(self, "mass_kg", _ranged("mass_kg", self.mass_kg, *MASS_RANGE_KG, "kg"))
         _set(self, "sex", _choice("sex", self.sex, SEXES))
+        _set(self, "strength_scale", _ranged("strength_scale", self.strength_scale, *STRENGTH_SCALE_RANGE))
 
 
 @dataclass(frozen=True)

@@ -68,7 +68,8 @@ def _problem_for(task: JogTask, boundary: StepBoundary | None = None,
                  initial_motion=None) -> tuple[HumanModel, GaitPlan, StrideProblem]:
     """The task's stride problem, or (formulation "step") the problem of the step ``boundary`` names;
     ``initial_motion``: what its initial guess fits (build_stride_problem)."""
-    human = _human_model(Subject(task.subject.stature_m, task.subject.mass_kg, task.subject.sex),
+    human = _human_model(Subject(task.subject.stature_m, task.subject.mass_kg, task.subject.sex,
+                                 task.subject.strength_scale),
                          Loads(backpack_kg=task.loads.backpack_kg, left_hand_kg=task.loads.left_hand_kg))
     if (task.formulation == "step") != (boundary is not None):
         raise ValueError("a step task's problems are built per step (StepBoundary), a stride's without one")

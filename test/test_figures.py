@@ -138,3 +138,27 @@ def test_the_spine_posture_sums_the_four_levels_and_reads_the_bend_toward_a_turn
     for turn, toward in ((-0.9, 2.0), (0.9, -2.0)):  # cw, ccw
         spine = motion_metrics(dataclasses.replace(bent, stride_turn=StrideTurn(turn, (0.0, 1.5 * np.sign(turn)))))
         assert spine["spine"]["lateral_bend_toward_centre_mean_deg"] == pytest.approx(toward * np.degrees(0.1))
+
+
+def test_the_strength_use_measures_each_torque_against_a_reference_subjects_static_limit_of_its_direction(motions):
+    """strength.peak_over_reference_static: tau / tau^U or tau / tau^L of config/torque_limits.yaml at the
+    motion's body mass, worst DOF; strength.strength_scale: the motion's URDF effort limits over those."""
+    from jog_prediction.model import Subject
+    from jog_prediction.model.limits import load_torque_limits
+
+    m = motions[0]
+    tau = np.zeros_like(np.array(m.tau, dtype=float))
+    ref = load_torque_limits(m.body_weight_n / 9.81)
+    knee, hip = m.dof_names.index("RightKnee_ExtensionFlexion"), m.dof_names.index("LeftHip_ExternalRotationInternalRotation")
+    tau[3, knee] = 0.5 * ref.upper[knee]
+    tau[5, hip] = 1.8 * ref.lower[hip]  # 1.8 x the hip's strength in its negative direction
+    tau[6, hip] = 0.9 * ref.upper[hip]
+    got = motion_metrics(dataclasses.replace(m, tau=tau))["strength"]
+    assert got["worst_dof"] == "LeftHip_ExternalRotationInternalRotation"
+    assert got["peak_over_reference_static"] == pytest.approx(1.8, rel=1e-3)  # g: the metrics' 9.81 vs the model's
+    assert [d["dof"] for d in got["worst_dofs"][:2]] == [m.dof_names[hip], m.dof_names[knee]]
+    assert got["strength_scale"] == pytest.approx(1.0)
+    strong = build_human_model(Subject(strength_scale=2.0))
+    got2 = motion_metrics(dataclasses.replace(m, tau=tau, urdf=strong.to_urdf()))["strength"]
+    assert got2["strength_scale"] == pytest.approx(2.0)
+    assert got2["peak_over_reference_static"] == pytest.approx(got["peak_over_reference_static"])

@@ -534,6 +534,40 @@ def test_strength_rows_never_allow_more_than_the_urdf_effort(small_problem):
     assert capped > 0 and uncapped > 0  # both sides of the cap were exercised
 
 
+def test_a_stronger_subjects_torque_rows_and_effort_normalisation_use_its_strength(small_problem):
+    """subject.strength_scale reaches the node functions: the static torque rows (eq. 2.9, normalised to
+    -1..1 by the limits) measure the same torque against limits twice as wide at strength x 2, while the
+    effort's tau / |tau|max (eq. 2.4) keeps the reference subject's |tau|max (TorqueLimits.effort_normaliser)."""
+    from jog_prediction.model import Subject
+
+    prob = small_problem
+    strong_human = build_human_model(Subject(strength_scale=2.0))
+    ref = load_reference_stride(strong_human)
+    strong = build_stride_problem(strong_human, prob.plan, plan_reference(ref, prob.plan, prob.settings), ref.tracked,
+                                  prob.settings)
+    dyn, dyn2 = prob.groups[0], strong.groups[0]
+    ts = dyn.rows.slice("torque_static")
+    rng = np.random.default_rng(11)
+    q = prob.x0.reshape(NDOF, -1)[:, 0] + rng.normal(scale=0.1, size=NDOF)
+    v, a = rng.normal(scale=2.0, size=NDOF), rng.normal(scale=10.0, size=NDOF)
+    p, w = dyn.params[:, 0], np.array([10.0, -5.0, 800.0, 3.0, -4.0, 1.0])
+    g1, t1 = (np.array(x).ravel() for x in dyn.function(q, v, a, p, w))
+    g2, t2 = (np.array(x).ravel() for x in dyn2.function(q, v, a, p, w))
+    assert np.abs(t1).max() > 0.01
+    np.testing.assert_allclose(t2, t1, rtol=1e-9, atol=1e-12)
+    # the same torque, measured against limits twice as wide: (2 tau - (U + L)) / (U - L)
+    from jog_prediction.model.limits import load_strength_model, load_torque_limits
+
+    torque = load_torque_limits(prob.human.subject.mass_kg)
+    strength_idx = set(int(i) for i in load_strength_model(prob.human.subject.mass_kg).dof_indices)
+    static = [int(i) for i in torque.actuated_indices if int(i) not in strength_idx]
+    lo, hi = torque.lower[static], torque.upper[static]
+    tau1 = 0.5 * (g1[ts] * (hi - lo) + (hi + lo))
+    tau2 = 0.5 * (g2[ts] * 2.0 * (hi - lo) + 2.0 * (hi + lo))
+    assert np.abs(tau1).max() > 0.1
+    np.testing.assert_allclose(tau2, tau1, rtol=1e-9, atol=1e-9)
+
+
 def test_vertical_load_shape_rows_rise_before_the_peak_window_and_fall_after(small_problem):
     import dataclasses
 

@@ -218,6 +218,27 @@ def test_mass_scaling_is_proportional_to_body_mass(torque_limits):
         L.load_strength_model(70.0, STRENGTH_YAML, torque_limits=torque_limits)
 
 
+def test_strength_scale_multiplies_every_static_and_dynamic_limit(torque_limits):
+    """subject.strength_scale: a uniformly stronger subject of the same mass; the effort's |tau|max (eq. 2.4) stays
+    the reference subject's."""
+    strong = L.load_torque_limits(REF_MASS, TORQUE_YAML, strength_scale=2.0)
+    act = strong.actuated
+    np.testing.assert_allclose(strong.upper[act], 2.0 * torque_limits.upper[act], rtol=1e-14)
+    np.testing.assert_allclose(strong.lower[act], 2.0 * torque_limits.lower[act], rtol=1e-14)
+    assert strong.abs_max == pytest.approx(2.0 * torque_limits.abs_max, rel=1e-14)
+    assert strong.effort_normaliser == pytest.approx(torque_limits.abs_max, rel=1e-14)  # the effort's measure
+    assert (strong.strength_scale, strong.scale, torque_limits.strength_scale) == (2.0, 1.0, 1.0)
+    s_ref = L.load_strength_model(REF_MASS, STRENGTH_YAML, torque_limits=torque_limits)
+    s_strong = L.load_strength_model(REF_MASS, STRENGTH_YAML, torque_limits=strong)
+    rng = np.random.default_rng(5)
+    q, qd = rng.uniform(-0.5, 0.5, (7, NDOF)), rng.uniform(-5, 5, (7, NDOF))
+    for a, b in zip(s_strong.bounds(q, qd), s_ref.bounds(q, qd)):
+        np.testing.assert_allclose(a, 2.0 * b, rtol=1e-13)
+    for bad in (0.0, -1.0, 0.2, 4.5, float("inf"), True):
+        with pytest.raises(ValueError, match="strength_scale"):
+            L.load_torque_limits(REF_MASS, TORQUE_YAML, strength_scale=bad)
+
+
 def test_static_normalisations(torque_limits):
     act = torque_limits.actuated_indices
     lo, up = torque_limits.lower.copy(), torque_limits.upper.copy()

@@ -123,6 +123,8 @@ def test_invalid_subject_is_rejected_with_the_field_name():
         build_human_model(Subject(4.0, 80.0, "male"))
     with pytest.raises(ValueError, match="subject.mass_kg"):
         build_human_model(Subject(1.8, -5.0, "male"))
+    with pytest.raises(ValueError, match="subject.strength_scale"):
+        build_human_model(Subject(1.8, 80.0, "male", strength_scale=0.1))
     with pytest.raises(ValueError, match="loads.backpack_kg"):
         Loads(backpack_kg=float("nan"))
 
@@ -237,3 +239,19 @@ def test_summary_names_every_dof_and_the_mass(human):
     for name in DOF_NAMES:
         assert name in text
     assert "83.260 kg" in text and "thigh" in text
+
+
+def test_a_stronger_subject_has_proportionally_larger_effort_limits_in_the_urdf_the_audit_reads():
+    import pinocchio as pin
+
+    base, strong = build_human_model(), build_human_model(Subject(strength_scale=1.5))
+    np.testing.assert_allclose(np.array(strong.model.effortLimit)[6:], 1.5 * np.array(base.model.effortLimit)[6:],
+                               rtol=1e-12)
+    urdf = strong.to_urdf()
+    assert "strength x 1.5" in urdf and "strength" not in base.to_urdf()
+    parsed = pin.buildModelFromXML(urdf)  # the audit's model: its own joint order, matched by name
+    for name in DOF_NAMES[6:]:
+        jid = parsed.getJointId(name)
+        assert parsed.effortLimit[parsed.joints[jid].idx_v] == pytest.approx(
+            strong.model.effortLimit[DOF_INDEX[name]], rel=1e-9)
+    assert strong.total_mass_kg == base.total_mass_kg  # stronger, not heavier

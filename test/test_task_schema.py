@@ -120,6 +120,17 @@ def test_schema_agrees_with_the_model():
             segment_table(1.8, m, "male")
         with pytest.raises(TaskValidationError):
             SubjectSpec(mass_kg=m)
+    from jog_prediction.model.limits import STRENGTH_SCALE_RANGE, load_torque_limits
+
+    for k in STRENGTH_SCALE_RANGE:  # the schema's range is the one the limits accept, and no wider
+        load_torque_limits(80.0, strength_scale=k)
+        SubjectSpec(strength_scale=k)
+        for beyond in (k * (1 - 1e-6), k * (1 + 1e-6)):
+            if not STRENGTH_SCALE_RANGE[0] <= beyond <= STRENGTH_SCALE_RANGE[1]:
+                with pytest.raises(ValueError):
+                    load_torque_limits(80.0, strength_scale=beyond)
+                with pytest.raises(TaskValidationError):
+                    SubjectSpec(strength_scale=beyond)
     for sex in ("male", "female"):
         segment_table(1.8, 80.0, sex)
     lo, hi = (SubjectSpec(stature_m=1.0).stature_m, SubjectSpec(stature_m=2.5).stature_m)
@@ -268,6 +279,7 @@ NUMERIC_BAD = {
     "marker.y": [-1000.01, 1000.01],
     "subject.stature_m": [0.99, 2.51, 0],
     "subject.mass_kg": [9.99, 300.01, 500, -83.26],
+    "subject.strength_scale": [0.2499, 4.0001, 0, -1],
     "loads.backpack_kg": [-0.01, 100.01],
     "loads.left_hand_kg": [-0.01, 100.01],
     "solver.max_time_s": [0, -1, 86400.01],
@@ -278,7 +290,8 @@ NUMERIC_BAD = {
 NUMERIC_OK = {
     "speed_mps": [1e-3, 3, 3.0], "step_length_m": [0.181, 1.169, None], "skill_level": [-0.001, 0.001, 0],
     "radius_m": [0.5, 100], "marker.x": [-1000, 1000], "marker.y": [-1000, 1000],
-    "subject.stature_m": [1.0, 2.5], "subject.mass_kg": [10, 300], "loads.backpack_kg": [0, 100],
+    "subject.stature_m": [1.0, 2.5], "subject.mass_kg": [10, 300], "subject.strength_scale": [0.25, 1, 4.0],
+    "loads.backpack_kg": [0, 100],
     "loads.left_hand_kg": [0, 100], "solver.max_time_s": [1e-3, 86400], "solver.tolerance": [1e-12, 1e-3],
     "solver.control_points": [6, 20], "solver.nodes": [5, 200],
 }

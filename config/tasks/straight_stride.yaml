@@ -18,6 +18,7 @@ subject:                      # SANTOS (config/model_geometry.yaml reference)
   stature_m: 1.80             # not stated by the thesis; 1.8 m is eq. 4.1's normalising height
   mass_kg: 83.26              # thesis sec. 3.2.1: body weight 816.78 N / 9.81 m/s^2
   sex: male                   # de Leva (1996) male tables
+  strength_scale: 1.0         # x config/torque_limits.yaml's strengths (the thesis states none)
 loads:                        # external loads carried as rigid bodies (jog_prediction.model.Loads)
   backpack_kg: 0.0            # thesis ch. 4 base case: no backpack (load studies: 40 lb = 18.14 kg, 80 lb = 36.29 kg)
   left_hand_kg: 0.0           # the thesis's gun in the left hand has no stated mass: 0 (no hand load) by default

@@ -94,6 +94,45 @@ def subject_mass_kg(motion: Any) -> float:
     return subject_weight_n(motion) / _gravity()
 
 
+@lru_cache(maxsize=16)
+def _urdf_efforts(urdf: str) -> dict[str, float]:
+    root = ET.fromstring(urdf)
+    out = {}
+    for joint in root.iter("joint"):
+        limit = joint.find("limit")
+        if limit is not None and limit.get("effort") is not None:
+            out[joint.get("name", "")] = float(limit.get("effort"))
+    return out
+
+
+def strength_use(motion: Any, mass_kg: float, worst: int = 5) -> dict[str, Any]:
+    """The torques against a reference subject's strength: for each actuated DOF its peak of tau / tau^U
+    (tau > 0) or tau / tau^L (tau < 0), with the static limits of config/torque_limits.yaml for the motion's
+    body mass at strength x 1 (the dynamic limits of the solve are lower away from the optimal angle and at
+    speed, so this understates what a motion asks of a reference subject). ``strength_scale``: the motion's
+    model's effort limits (its URDF) over the reference's, i.e. how strong the subject that was solved is."""
+    from ..model.limits import load_torque_limits
+
+    ref = load_torque_limits(mass_kg)
+    efforts = _urdf_efforts(motion.urdf)
+    tau = np.asarray(motion.tau, dtype=float)
+    ratios, scales = [], []
+    for j, name in enumerate(motion.dof_names):
+        i = ref.dof_names.index(name) if name in ref.dof_names else -1
+        if i < 0 or not ref.actuated[i]:
+            continue
+        t = tau[:, j]
+        r = np.where(t >= 0.0, t / ref.upper[i], t / ref.lower[i])
+        ratios.append((float(r.max()), name))
+        if name in efforts:
+            scales.append(efforts[name] / max(abs(ref.lower[i]), abs(ref.upper[i])))
+    ratios.sort(reverse=True)
+    return {"peak_over_reference_static": ratios[0][0] if ratios else None,
+            "worst_dof": ratios[0][1] if ratios else None,
+            "worst_dofs": [{"dof": n, "ratio": r} for r, n in ratios[:worst]],
+            "strength_scale": float(np.median(scales)) if scales else None}
+
+
 # ---- one motion ---------------------------------------------------------------------------------------------
 PEAK_PROMINENCE_BW = 0.1  # a vertical-GRF maximum counts as a peak when it stands this far above its valleys
 
@@ -223,6 +262,7 @@ def motion_metrics(motion: Motion) -> dict[str, Any]:
                            "peak_abs_nm_per_kg": peak / mass_kg}
     out["range_of_motion"] = rom
     out["peak_torque"] = torque
+    out["strength"] = strength_use(motion, mass_kg)
     spine = spine_posture(motion)
     if spine is not None:
         out["spine"] = spine
@@ -294,6 +334,11 @@ TABLE_ROWS: tuple[tuple[str, str, str, str, str, float], ...] = (
       for s, j in _TORQUE_ROWS],
     *[("peak joint torque per kg of body mass", f"peak_torque.{s}_{j}.peak_abs_nm_per_kg",
        f"{s} {j} peak |torque|", "N*m/kg", ".3f", 1.0) for s, j in _TORQUE_ROWS],
+    ("strength", "strength.strength_scale", "subject's strength (x the reference's, config/torque_limits.yaml)",
+     "", ".2f", 1.0),
+    ("strength", "strength.peak_over_reference_static", "peak torque / a reference subject's static strength, "
+     "worst DOF", "", ".3f", 1.0),
+    ("strength", "strength.worst_dof", "that DOF", "", "s", 1.0),
     ("solve", "solve.success", "solver success", "", "b", 1.0),
     ("solve", "solve.iterations", "iterations", "", "d", 1.0),
     ("solve", "solve.solve_time_s", "solve time", "s", ".1f", 1.0),

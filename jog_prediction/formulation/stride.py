@@ -337,9 +337,13 @@ _NODE_FUNCTIONS: ObjectCache[tuple] = ObjectCache(kept=4)
 def _cached_node_functions(human: HumanModel, settings: FormulationSettings):
     depends_on = (bool(settings.strength_effort_cap), float(settings.double_support_fz_regularisation_bw),
                   float(settings.friction_pyramid_mu))
-    return _NODE_FUNCTIONS.get(human, lambda: _node_functions(
-        human, SymbolicModel(human.model), load_torque_limits(human.subject.mass_kg),
-        load_strength_model(human.subject.mass_kg), settings), depends_on)
+
+    def build():
+        torque = load_torque_limits(human.subject.mass_kg, strength_scale=human.subject.strength_scale)
+        return _node_functions(human, SymbolicModel(human.model), torque,
+                               load_strength_model(human.subject.mass_kg, torque_limits=torque), settings)
+
+    return _NODE_FUNCTIONS.get(human, build, depends_on)
 
 
 def _node_functions(human: HumanModel, sym: SymbolicModel, torque: TorqueLimits, strength: StrengthModel,
@@ -413,7 +417,7 @@ def _node_functions(human: HumanModel, sym: SymbolicModel, torque: TorqueLimits,
     g = ca.vertcat(W_needed / bw - w, static_rows, strength_upper, strength_lower, fz / bw, friction / bw,
                    zmp_rows, ds_rows, w)
     assert g.shape[0] == dyn_rows.size
-    tau_n = ca.vertcat(*[tau[int(i)] for i in act]) / torque.abs_max
+    tau_n = ca.vertcat(*[tau[int(i)] for i in act]) / torque.effort_normaliser
     dyn_fn = ca.Function("stride_node", [q, v, a, p, w], [g, tau_n], ["q", "v", "a", "p", "w"], ["g", "tau_n"])
 
     # the kinematic rows need positions and velocities only: a forward pass without accelerations

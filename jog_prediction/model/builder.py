@@ -43,6 +43,9 @@ class Subject:
     stature_m: float = 1.80
     mass_kg: float = 83.26
     sex: Sex = "male"
+    # Joint strength relative to the reference subject of this mass (config/torque_limits.yaml): every static
+    # and dynamic torque limit, and so the effort limits of the URDF that the audit reads, times this factor.
+    strength_scale: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -143,7 +146,8 @@ class HumanModel:
         m = self.model
         lines = [
             f"jog_prediction human model: {m.nq} DOF ({len(J.ROOT_DOF_NAMES)} root + {m.nq - 6} revolute)",
-            f"subject: stature {self.subject.stature_m:.3f} m, mass {self.subject.mass_kg:.2f} kg, {self.subject.sex}",
+            f"subject: stature {self.subject.stature_m:.3f} m, mass {self.subject.mass_kg:.2f} kg, {self.subject.sex}"
+            + ("" if self.subject.strength_scale == 1.0 else f", strength x {self.subject.strength_scale:g}"),
             f"loads: backpack {self.loads.backpack_kg:.2f} kg, left hand {self.loads.left_hand_kg:.2f} kg",
             f"total mass {self.total_mass_kg:.3f} kg; body weight {self.body_weight_n:.2f} N; "
             f"standing pelvis height {self.standing_pelvis_height_m:.3f} m",
@@ -249,10 +253,14 @@ def _lower_part(seg: SegmentParameters, z_bottom: float, z_split: float, x: floa
 
 def build_human_model(subject: Subject | None = None, loads: Loads | None = None) -> HumanModel:
     """The 55-DOF model for a subject carrying the given loads (see the module docstring for the tree)."""
-    from .limits import load_joint_limits, load_torque_limits
+    from .limits import check_strength_scale, load_joint_limits, load_torque_limits
 
     subject = subject or Subject()
     loads = loads or Loads()
+    try:
+        check_strength_scale(subject.strength_scale)
+    except ValueError as e:
+        raise ValueError(f"subject.{e}") from None
     cfg = _geometry_config()
     seg = segment_table(subject.stature_m, subject.mass_kg, subject.sex)
     H = subject.stature_m
@@ -289,7 +297,7 @@ def build_human_model(subject: Subject | None = None, loads: Loads | None = None
     link_of_joint: dict[int, str] = {0: "world"}
     frame_of_link: dict[str, int] = {"world": 0}  # pinocchio's frame 0 is the universe
     jl = load_joint_limits()
-    tl = load_torque_limits(subject.mass_kg)
+    tl = load_torque_limits(subject.mass_kg, strength_scale=subject.strength_scale)
     vel_limit = float(cfg["limits"]["joint_velocity_limit_radps"])
 
     def add_group(parent_joint: int, dof_names: list[str], origin_world: np.ndarray, body: str) -> int:

@@ -46,6 +46,8 @@ __all__ = [
     "load_joint_limits",
     "load_torque_limits",
     "load_strength_model",
+    "check_strength_scale",
+    "STRENGTH_SCALE_RANGE",
     "normalised_static_torque",
     "scaled_static_torque",
     "static_torque_bounds_satisfied",
@@ -103,8 +105,9 @@ class TorqueLimits:
     abs_max: float
     body_mass_kg: float
     reference_mass_kg: float
-    scale: float
+    scale: float  # the body-mass scaling of the file's reference values
     sources: tuple[str, ...]
+    strength_scale: float = 1.0  # the subject's strength relative to a reference subject of this mass
 
     @property
     def dof_names(self) -> tuple[str, ...]:
@@ -113,6 +116,15 @@ class TorqueLimits:
     @property
     def actuated_indices(self) -> np.ndarray:
         return np.flatnonzero(self.actuated)
+
+    @property
+    def effort_normaliser(self) -> float:
+        """|tau|_max of the effort objective (eq. 2.4) for a subject of this mass at strength x 1: the thesis's
+        normalisation with the body-mass scaling, but not the strength scale. A stronger subject's effort is then
+        measured as the reference subject's is, and the objective's balance of tracking and effort (the stages'
+        weights) does not move with the strength: with |tau|max x 2 the effort of the same torques fell 4x and a
+        walk at 2 m/s took 2.15x the reference hip flexion strength (docs/model.md)."""
+        return self.abs_max / self.strength_scale
 
 
 @dataclass(frozen=True, eq=False)
@@ -352,6 +364,17 @@ def _check_names(
         raise ValueError(f"{path}: missing DOF(s) {', '.join(missing)} in {what}")
 
 
+STRENGTH_SCALE_RANGE = (0.25, 4.0)  # assumption: a quarter to four times the reference subject's strength
+
+
+def check_strength_scale(strength_scale: Any) -> float:
+    s = _number(strength_scale, "strength_scale")
+    lo, hi = STRENGTH_SCALE_RANGE
+    if not lo <= s <= hi:
+        raise ValueError(f"strength_scale must be between {lo:g} and {hi:g}, got {s}")
+    return s
+
+
 def _check_body_mass(body_mass_kg: Any) -> float:
     m = _number(body_mass_kg, "body_mass_kg")
     if not 10.0 <= m <= 300.0:
@@ -386,13 +409,17 @@ def load_joint_limits(path: str | os.PathLike[str] | None = None) -> JointLimits
     return JointLimits(_frozen_array(lower), _frozen_array(upper), tuple(sources))
 
 
-def load_torque_limits(body_mass_kg: float, path: str | os.PathLike[str] | None = None) -> TorqueLimits:
+def load_torque_limits(body_mass_kg: float, path: str | os.PathLike[str] | None = None,
+                       strength_scale: float = 1.0) -> TorqueLimits:
     """Read ``config/torque_limits.yaml`` (or ``path``) and scale it to a subject of ``body_mass_kg``.
 
-    Scaling: tau = tau_ref * (body_mass_kg / reference mass) ** exponent, with the rule and exponent read from
-    the file (body mass to the power 1 there, by geometric similarity; see the file).
+    Scaling: tau = tau_ref * (body_mass_kg / reference mass) ** exponent * strength_scale, with the rule and
+    exponent read from the file (body mass to the power 1 there, by geometric similarity; see the file).
+    ``strength_scale`` (the task's ``subject.strength_scale``, 1 = the file's subject) makes the subject
+    uniformly stronger or weaker than a reference subject of the same mass, every joint and direction alike.
     """
     mass = _check_body_mass(body_mass_kg)
+    strength = check_strength_scale(strength_scale)
     path = _resolve(path, "torque_limits.yaml")
     data = _read_yaml(path)
     if data.get("units") not in _TORQUE_UNITS:
@@ -413,6 +440,7 @@ def load_torque_limits(body_mass_kg: float, path: str | os.PathLike[str] | None 
     _check_names(dofs, ACTUATED_DOF_NAMES, path, "the torque limits (the 49 actuated DOFs)")
 
     scale = (mass / ref_mass) ** exponent
+    factor = scale * strength
     lower, upper = np.full(NDOF, -np.inf), np.full(NDOF, np.inf)
     actuated = np.zeros(NDOF, dtype=bool)
     sources = ["unactuated (root DOF)"] * NDOF
@@ -424,12 +452,12 @@ def load_torque_limits(body_mass_kg: float, path: str | os.PathLike[str] | None 
             raise ValueError(f"{where}: lower ({lo}) must be < upper ({up})")
         if not lo < 0.0 < up:
             raise ValueError(f"{where}: lower must be < 0 and upper > 0 (a joint is strong in both directions)")
-        lower[i], upper[i], actuated[i] = lo * scale, up * scale, True
+        lower[i], upper[i], actuated[i] = lo * factor, up * factor, True
         sources[i] = _source(entry, where)
     abs_max = float(max(np.abs(lower[actuated]).max(), np.abs(upper[actuated]).max()))
     return TorqueLimits(
         _frozen_array(lower), _frozen_array(upper), _frozen_array(actuated, bool), abs_max,
-        mass, ref_mass, float(scale), tuple(sources),
+        mass, ref_mass, float(scale), tuple(sources), strength,
     )
 
 

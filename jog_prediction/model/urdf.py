@@ -45,6 +45,7 @@ def model_to_urdf(human: "HumanModel") -> str:
     out = [
         '<?xml version="1.0"?>',
         f"<!-- jog_prediction 55-DOF human: stature {s.stature_m} m, mass {s.mass_kg} kg, {s.sex};"
+        + ("" if s.strength_scale == 1.0 else f" strength x {s.strength_scale} (effort limits included);") +
         f" backpack {human.loads.backpack_kg} kg, left hand {human.loads.left_hand_kg} kg."
         " Axes REP-103 (x forward, y left, z up). -->",
         '<robot name="jog_human">',
