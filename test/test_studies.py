@@ -105,6 +105,8 @@ def test_the_load_studies_carry_40_and_80_lb():
     (GOOD.replace("{loads: {backpack_kg: 18.14}}", "{id: other}"), "cases[1].overrides.id"),
     (GOOD.replace("{loads: {backpack_kg: 18.14}}", "{loads: {backpack_kg: 1}, loads.backpack_kg: 2}"),
      "cases[1].overrides.loads.backpack_kg"),
+    (GOOD.replace("  - name: a\n", "  - name: a\n    expected_failure: ''\n"), "cases[0].expected_failure"),
+    (GOOD.replace("  - name: a\n", "  - name: a\n    expected_failure: [x]\n"), "cases[0].expected_failure"),
     (GOOD + "overrides: {pace: 3}\n", "overrides.pace"),
     (GOOD + "thesis_figures: {grf: 4.10}\n", "thesis_figures.grf"),  # 4.10 as a number reads 4.1
     (GOOD + "thesis_figures: {torques: '4.7'}\n", "thesis_figures.torques"),
@@ -284,6 +286,34 @@ def test_a_bag_that_fails_the_audit_is_flagged_in_the_table(tmp_path, fake):
     assert "FAILED: " in row and "residual_force" in row
     assert {"joint_torques.png", "joint_angles.png", "grf.png", "slices_madeup.png"} <= set(doc["figures"])
     assert all((out / f).is_file() for f in doc["figures"])
+
+
+def test_a_case_expected_to_have_no_solution_passes_when_it_fails_and_fails_the_study_when_it_solves(tmp_path, fake):
+    """expected_failure: a negative result (the walk at 2 m/s, config/studies/jog_vs_walk.yaml)."""
+    def study(*cases):
+        text = "".join(f"  - name: {n}\n" + (f"    expected_failure: {why}\n" if why else "") for n, why in cases)
+        return load_study(_study(tmp_path, "name: fake\ndescription: stand-in (Figure 4.12)\nbase_task: BASE\n"
+                                           f"cases:\n{text}", "fake.yaml"))
+
+    quiet = RunOptions(jobs=2, command=fake)
+    ok = run_study(study(("fails", "too weak")), tmp_path / "a", quiet, echo=lambda s: None)
+    assert ok.passed and ok.runs[0].status == "failed" and ok.runs[0].failed_as_expected
+    doc = json.loads((tmp_path / "a" / "fake" / "summary.json").read_text())
+    assert doc["passed"] and doc["cases"][0]["as_expected"] and doc["cases"][0]["expected_failure"] == "too weak"
+    row = next(line for line in (tmp_path / "a" / "fake" / "summary.md").read_text().splitlines()
+               if line.startswith("| `fails`"))
+    assert "failed (as expected)" in row and "expected: too weak" in row and "Infeasible" in row
+
+    # solved although expected to fail, or invalid (which says nothing about the problem): the study fails
+    bad = run_study(study(("madeup", "too weak"), ("invalid", "too weak")), tmp_path / "b", quiet,
+                    echo=lambda s: None)
+    assert not bad.passed and [bad.case_passed(r) for r in bad.runs] == [False, False]
+    md = (tmp_path / "b" / "fake" / "summary.md").read_text()
+    assert "expected to fail (too weak) but it ended succeeded" in md
+    assert "expected to fail (too weak) but it ended invalid" in md
+    # a case without expected_failure that fails still fails the study, beside one that fails as expected
+    mixed = run_study(study(("fails", "too weak"), ("invalid", "")), tmp_path / "c", quiet, echo=lambda s: None)
+    assert not mixed.passed and [mixed.case_passed(r) for r in mixed.runs] == [True, False]
 
 
 # ---- the real thing ---------------------------------------------------------------------------------------

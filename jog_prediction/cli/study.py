@@ -5,7 +5,8 @@ processes, at most N at a time, streaming each one's progress to stderr prefixed
 the bags and writes DIR/<study name>/: the bags (one directory per case), the figures overlaying the solved
 cases, summary.md and summary.json (docs/studies.md). The table is printed on stdout at the end.
 
-Exit status: 0 every case solved and passed the audit; 1 a case failed, was invalid, timed out or crashed,
+Exit status: 0 every case solved and passed the audit (a case with ``expected_failure``: failed or timed
+out instead); 1 a case failed, was invalid, timed out or crashed, a case expected to fail solved,
 or a bag failed the audit (after everything was written); 2 the study file is invalid (the file and the
 field on stderr, nothing run) or the arguments are wrong; 130 interrupted (Ctrl-C, SIGTERM: the running
 solves are stopped).
@@ -71,6 +72,8 @@ def _list() -> int:
                         note = "  [not implemented yet: " + ", ".join(missing) + "]"
             except Exception as e:  # an invalid case: it will fail when run
                 note = f"  [invalid: {e}]"
+            if c.expected_failure:
+                note += f"  [expected to have no solution: {c.expected_failure}]"
             print(f"    - {c.name:<20} {c.label:<22} {sets or '(the base task)'}{note}")
         print()
     return 1 if bad else 0
@@ -118,7 +121,13 @@ def main(argv: list[str] | None = None) -> int:
             signal.signal(signal.SIGTERM, previous)
     print((result.out_dir / "summary.md").read_text(encoding="utf-8"))
     for r in result.runs:
-        if not r.succeeded:
+        if r.failed_as_expected:
+            print(f"jog-study: {r.case.name}: {r.status}, as expected ({r.case.expected_failure}): {r.reason}",
+                  file=sys.stderr)
+        elif r.case.expected_failure:
+            print(f"jog-study: {r.case.name}: expected to fail ({r.case.expected_failure}) but it ended "
+                  f"{r.status}{': ' + r.reason if r.reason else ''}", file=sys.stderr)
+        elif not r.succeeded:
             print(f"jog-study: {r.case.name}: {r.status}: {r.reason}", file=sys.stderr)
     for name, a in result.audits.items():
         if not a.passed:

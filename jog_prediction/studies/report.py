@@ -63,6 +63,8 @@ def case_entry(result: "StudyResult", run: "CaseRun") -> dict[str, Any]:
         "label": run.case.label,
         "status": run.status,
         "reason": run.reason,
+        "expected_failure": run.case.expected_failure or None,
+        "as_expected": result.case_passed(run),
         "field": run.field,
         "overrides": dict(result.study.case_overrides(run.case)),
         "bag": run.bag,
@@ -149,6 +151,14 @@ def _audit_verdict(cases: list[dict[str, Any]]) -> str:
         f"; **AUDIT FAILED** for {', '.join(bad)}"
 
 
+def _expected_text(cases: list[dict[str, Any]]) -> str:
+    expected = [c for c in cases if c.get("expected_failure")]
+    if not expected:
+        return ""
+    ok = sum(bool(c["as_expected"]) for c in expected)
+    return f"; {ok} of {len(expected)} case(s) expected to have no solution ended without one"
+
+
 def markdown(doc: dict[str, Any]) -> str:
     from ..analysis.metrics import format_table
 
@@ -159,7 +169,7 @@ def markdown(doc: dict[str, Any]) -> str:
              f"- study file: `{doc['file']}`; base task: `{doc['base_task']}`",
              f"- run {doc['started']}, {doc['jobs']} job(s), solution cache {'on' if doc['cache'] else 'off'}, "
              f"{doc['wall_time_s']:.1f} s in all",
-             f"- {n_ok} of {len(cases)} case(s) solved" + _audit_verdict(cases)
+             f"- {n_ok} of {len(cases)} case(s) solved" + _expected_text(cases) + _audit_verdict(cases)
              + ("" if doc["passed"] else " — **the study did not pass** (exit status 1)"),
              "", "## Cases", ""]
     head = (["case", "label", "status", "audit"] + [f"objective: {t}" for t in terms]
@@ -172,13 +182,21 @@ def markdown(doc: dict[str, Any]) -> str:
         peak_text = NA if peak["left"] is None and peak["right"] is None else \
             f"{_num(peak['left'], '.3f')} / {_num(peak['right'], '.3f')}"
         reason = c["reason"]
+        status = c["status"]
+        if c.get("expected_failure"):
+            if c["as_expected"]:
+                status += " (as expected)"
+                reason = f"expected: {c['expected_failure']}" + (f"; {reason}" if reason else "")
+            else:
+                reason = (f"expected to fail ({c['expected_failure']}) but it ended {c['status']}"
+                          + (f"; {reason}" if reason else ""))
         if c["stale_bag"]:
             reason = (reason + "; " if reason else "") + f"an earlier run's bag is left at {c['stale_bag']} (not " \
                                                          "this run's result)"
         rows = c["n_constraints"] if c["n_constraints"] else None  # 0: no problem was built
         nvar = c["n_variables"] if c["n_variables"] else None
         solved_something = rows is not None  # no rows: the case ended before a problem was built
-        cells = ([f"`{c['name']}`", c["label"], c["status"], _audit_cell(c)]
+        cells = ([f"`{c['name']}`", c["label"], status, _audit_cell(c)]
                  + [_num(c["objective_terms"].get(t), ".5g") for t in terms]
                  + [_num(rows, "d"), _num(nvar, "d"), _num(c["iterations"] if solved_something else None, "d"),
                     _num(c["solve_time_s"] if solved_something else None, ".1f"),

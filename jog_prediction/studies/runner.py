@@ -20,7 +20,9 @@ timed_out   still running after its time limit: stopped (SIGTERM, SIGKILL) the l
 crashed     any other exit, or no summary                                  exit status and stderr's last line
 =========== ============================================================== =================================
 
-and the others go on. Then every succeeded bag is read back and audited from its contents alone (the same
+and the others go on. A case with ``expected_failure`` (a negative result, e.g. the walk at jogging speed) is
+as expected when it ends ``failed`` or ``timed_out``; when it succeeds, the study does not pass (its result
+changed: someone should look). Then every succeeded bag is read back and audited from its contents alone (the same
 audit as ``jog-analyze``), the figures overlay the succeeded cases (analysis/figures.py), and summary.md /
 summary.json tabulate every case (report.py).
 """
@@ -42,6 +44,7 @@ from typing import Any, Callable, Sequence
 from .study import Case, Study
 
 STATUSES = ("succeeded", "failed", "invalid", "timed_out", "crashed")
+EXPECTED_FAILURE_STATUSES = ("failed", "timed_out")  # what a case with expected_failure may end as
 PREDICT_MODULE = "jog_prediction.cli.predict"
 # The case's own limit on top of its task's solver.max_time_s: the problem's set-up before the solver's clock
 # starts, then sampling, the audit and the bag after it (a few minutes on 2 cores; assumption, generous).
@@ -71,6 +74,12 @@ class CaseRun:
     @property
     def succeeded(self) -> bool:
         return self.status == "succeeded"
+
+    @property
+    def failed_as_expected(self) -> bool:
+        """A case expected to have no solution whose solve failed or ran out of time (not one that was invalid
+        or crashed: those say nothing about the problem)."""
+        return bool(self.case.expected_failure) and self.status in EXPECTED_FAILURE_STATUSES
 
 
 @dataclass(frozen=True)
@@ -286,11 +295,17 @@ class StudyResult:
     options: RunOptions = RunOptions()
     started_unix_s: float = 0.0
 
+    def case_passed(self, run: CaseRun) -> bool:
+        """The case's outcome is the expected one: solved with a bag that passes the audit, or, for a case with
+        ``expected_failure``, a solve that failed or timed out."""
+        if run.case.expected_failure:
+            return run.failed_as_expected
+        return run.succeeded and self.audits.get(run.case.name, AuditOutcome(False)).passed
+
     @property
     def passed(self) -> bool:
-        """Every case solved and its bag passed the audit."""
-        return all(r.succeeded and self.audits.get(r.case.name, AuditOutcome(False)).passed for r in self.runs) \
-            and self.figure_error is None
+        """Every case ended as expected (case_passed) and the figures were drawn."""
+        return all(self.case_passed(r) for r in self.runs) and self.figure_error is None
 
 
 def _one_line(text: object) -> str:

@@ -17,6 +17,9 @@ A study file::
       - name: backpack_40lb
         label: 40 lb backpack
         overrides: {loads: {backpack_kg: 18.14}}
+      - name: walk_2mps                   # optional expected_failure: the result is that this case has no
+        expected_failure: >-              #   solution (jog-predict fails or runs out of time); the study passes
+          beyond the model's strength     #   when it fails and does not when it solves (the result changed)
 
 Overrides mean what ``jog-predict solve --set`` means: each leaf is one ``key=value`` with a dotted field
 path as key (``loads.backpack_kg``), written as a nested mapping (``loads: {backpack_kg: 18.14}``) or with
@@ -49,7 +52,7 @@ from jog_msgs_py.task import JogTask, TaskValidationError, load_task, read_task_
 from ..bag.writer import validate_bag_id
 
 STUDY_KEYS = ("name", "description", "base_task", "overrides", "thesis_figures", "cases")
-CASE_KEYS = ("name", "label", "overrides")
+CASE_KEYS = ("name", "label", "overrides", "expected_failure")
 # our figure files (analysis/figures.py save_figures) that a thesis figure number may be given for
 FIGURE_KEYS = ("joint_torques", "joint_angles", "grf", "slices")
 RESERVED_CASE_FIELDS = ("id",)  # the case's name is its task id: set by the runner, not by an override
@@ -79,6 +82,9 @@ class Case:
     name: str
     label: str
     overrides: tuple[tuple[str, Any], ...]  # (dotted field path, scalar) of the case alone, in file order
+    # Why this case is expected to have no solution ("" when it should solve): a negative result the study
+    # reproduces. Such a case passes when its solve fails or times out, and fails the study when it solves.
+    expected_failure: str = ""
 
 
 @dataclass(frozen=True)
@@ -323,7 +329,7 @@ def load_study(source: str | os.PathLike[str]) -> Study:
     for i, c in enumerate(cases_raw):
         where = f"cases[{i}]"
         if not isinstance(c, Mapping):
-            raise StudyError(path, where, f"must be a mapping (name, label, overrides), got {_describe(c)}")
+            raise StudyError(path, where, f"must be a mapping (name, label, overrides, expected_failure), got {_describe(c)}")
         for k in c:
             if k not in CASE_KEYS:
                 raise StudyError(path, f"{where}.{k}", f"unknown key (known: {', '.join(CASE_KEYS)})")
@@ -338,8 +344,11 @@ def load_study(source: str | os.PathLike[str]) -> Study:
             if other.label == label:
                 raise StudyError(path, f"{where}.label", f"{label!r} is also the label of cases[{j}] "
                                                          "(the legends would not tell them apart)")
+        expected = _text(path, f"{where}.expected_failure", c["expected_failure"]) \
+            if c.get("expected_failure") is not None else ""
         cases.append(Case(name=cname, label=label,
-                          overrides=_flatten_overrides(path, f"{where}.overrides", c.get("overrides"))))
+                          overrides=_flatten_overrides(path, f"{where}.overrides", c.get("overrides")),
+                          expected_failure=expected))
     return Study(name=name, description=description, path=path, base_task=base_path, overrides=common,
                  cases=tuple(cases), thesis_figures=tuple(figures))
 
