@@ -76,6 +76,20 @@ formulation:
   # stance foot; docs/formulation.md). Braking (<= 0) before 40 % of the stance, propulsion (>= 0) after 60 %:
   # assumption, a window around the mid-stance switch.
   fore_aft_switch_window: {jog: [0.4, 0.6]}
+  # Walking's vertical GRF has two humps (e.g. Perry & Burnfield 2010; Winter 2009): each foot's load rises
+  # through the loading response (the double support after its heel strike) to a first peak near the other
+  # foot's toe-off, falls to a mid-stance low, rises to a second peak near the other foot's heel strike and
+  # falls to zero through the second double support. Without rows the 0.8 m/s walk's heel strike rose to
+  # 0.9 BW and fell to 0.3 BW before one main peak, and a foot unloaded to ~0 before its toe-off and reloaded
+  # (docs/formulation.md, "The walking baseline"). The stance_load_shape rows: per gait, intervals
+  # [u0, u1, sign, change] of the foot's stance fraction (0 strike, 1 lift-off; the walk's double supports are
+  # the first and last 19 %) over which its vertical force rises (+1) or falls (-1) from dynamic node to node,
+  # double supports included, and by at least change (BW, optional) over the whole interval; between the
+  # intervals the peaks and the low are free. With the monotone rows alone the second hump was a plateau
+  # (0.88 -> 0.91 BW); 0.1 BW each side of the low is the metrics' peak prominence (walking's low lies
+  # ~0.2-0.4 BW below its peaks at 1-1.5 m/s, less when slower: Perry & Burnfield 2010). Assumption: the windows
+  # and the 0.1 BW.
+  stance_load_shape: {walk: [[0.0, 0.2, 1], [0.3, 0.45, -1, 0.1], [0.55, 0.7, 1, 0.1], [0.8, 1.0, -1]]}
   # The torque rows hold at the nodes; this fraction of the limit is kept free for the excursion between them
   # (the audit checks every 5 ms sample; a run without it exceeded a static limit by 2 % between nodes).
   torque_margin: 0.03

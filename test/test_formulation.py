@@ -609,6 +609,63 @@ def test_vertical_load_shape_rows_rise_before_the_peak_window_and_fall_after(sma
     assert linear_rows(off)[0].shape[0] == nc
 
 
+def test_walking_stance_load_shape_rows_hold_each_foots_own_vertical_force_in_both_supports():
+    """stance_load_shape (walk): rows on one foot's vertical force between consecutive nodes of its stance, the
+    double supports included, where that force is split_ground_wrench's ZMP share of the total: linear in w."""
+    from jog_prediction.formulation.stride import (foot_vertical_force_row, linear_rows, split_ground_wrench,
+                                                   stance_load_shape_pairs)
+
+    human = build_human_model()
+    plan = make_gait_plan(gait="walk", speed_mps=0.8, step_length_m=0.5, foot_layout=FootLayout.from_model(human))
+    ref = load_reference_stride(human)
+    settings = FormulationSettings.load(overrides={"nodes": 31, "control_points": 9, "kinematic_rate_hz": 50.0})
+    prob = build_stride_problem(human, plan, plan_reference(ref, plan, settings), ref.tracked, settings)
+    intervals = dict(settings.stance_load_shape)["walk"]
+    pairs = stance_load_shape_pairs(prob)
+    t, params = prob.node_times, prob.groups[0].params
+    double = [a for a, _, b, _, _, _ in pairs if len(plan.stance_feet(t[a])) == 2]
+    assert {p[4] for p in pairs} == {1, -1} and len(double) >= 4  # both supports are covered
+    # the row's force is the split's: a wrench whose ZMP lies between the feet, at each double-support node
+    rng = np.random.default_rng(7)
+    W, P = ca.SX.sym("W", 6), ca.SX.sym("p", params.shape[0])
+    split = ca.Function("split", [W, P], list(split_ground_wrench(W, P, 1e-9)))
+    for k in double:
+        cL, cR = params[0:2, k], params[2:4, k]
+        for _ in range(3):
+            zmp = cR + rng.uniform(0.2, 0.8) * (cL - cR)
+            f = np.array([rng.normal(20), rng.normal(20), rng.uniform(400, 900)])
+            w = np.concatenate([f, [zmp[1] * f[2], -zmp[0] * f[2], rng.normal(5)]])
+            wl, wr = (np.array(x).ravel() for x in split(w, params[:, k]))
+            # to the split's smooth clamp of alpha to [0, 1] (0.02 smoothing: ~1e-4 of the force mid-way)
+            assert foot_vertical_force_row(params[:, k], "left", True) @ w == pytest.approx(wl[2], rel=2e-3)
+            assert foot_vertical_force_row(params[:, k], "right", True) @ w == pytest.approx(wr[2], rel=2e-3)
+    def fits(hold, a, b, sign, least):
+        u = [(t[k] - hold.strike_time_s) / (hold.lift_off_time_s - hold.strike_time_s) for k in (a, b)]
+        return any(u0 <= u[0] and u[1] <= u1 and s == sign and least in (0.0, change)
+                   for u0, u1, s, change in intervals)
+
+    for a, ca_, b, cb, sign, least in pairs:  # in double support: the row's foot is one of two
+        assert b > a and any(fits(h, a, b, sign, least) for h in plan.stance_footholds(t[a])
+                             if h in plan.stance_footholds(t[b])), (t[a], t[b], sign)
+    # the low between the humps: one row per stance across each interval with a change, first node to last
+    spans = [p for p in pairs if p[5] > 0.0]
+    assert spans and {p[5] for p in spans} == {c for *_, c in intervals if c > 0.0}
+    assert all(p[2] - p[0] > 1 for p in spans)
+    A, lb, ub = linear_rows(prob, "all")
+    sl = slice(A.shape[0] - len(pairs), A.shape[0])
+    wcol = prob.lifted_columns(0)
+    x = rng.normal(size=prob.n_lifted_variables)
+    for r, (a, ca_, b, cb, sign, least) in enumerate(pairs):
+        assert A[sl.start + r] @ x == pytest.approx(sign * (cb @ x[wcol[b]] - ca_ @ x[wcol[a]]))
+        assert lb[sl.start + r] == least
+    assert np.all(np.isinf(ub[sl]))
+    assert np.all(np.isinf(linear_rows(prob, "kinematic")[1][sl]))  # only where the stage names them (all)
+    jog = build_stride_problem(human, make_gait_plan(foot_layout=FootLayout.from_model(human)),
+                               plan_reference(ref, make_gait_plan(foot_layout=FootLayout.from_model(human)), settings),
+                               ref.tracked, settings)
+    assert stance_load_shape_pairs(jog) == []  # jogging keeps its single-support rows (vertical_load_shape)
+
+
 def test_vertical_load_peak_window_is_validated(tmp_path):
     import yaml
 
@@ -621,7 +678,18 @@ def test_vertical_load_peak_window_is_validated(tmp_path):
         path.write_text(yaml.safe_dump(cfg))
         with pytest.raises(ValueError, match=match):
             FormulationSettings.load(str(path))
-    # the shapes are jogging's: a walking plan gets none of these rows
+    cfg = yaml.safe_load(config_path("solver.yaml").read_text())
+    for bad, match in (({"walk": [[0.3, 0.2, 1]]}, "stance_load_shape.walk"),
+                       ({"walk": [[0.0, 0.2, 2]]}, "sign 1 or -1"), ({"walk": [[0.0, 0.2, 1, -0.1]]}, "change"),
+                       ({"walk": [[0.0, 0.2, True]]}, "stance_load_shape.walk"),
+                       ({"walk": [[0.0, 0.3, 1], [0.2, 0.4, -1]]}, "overlap"),
+                       ({"walk": [["a", 0.2, 1]]}, "stance_load_shape.walk"), ([[0.0, 0.2, 1]], "map gaits")):
+        cfg["formulation"]["stance_load_shape"] = bad
+        path = tmp_path / "solver.yaml"
+        path.write_text(yaml.safe_dump(cfg))
+        with pytest.raises(ValueError, match=match):
+            FormulationSettings.load(str(path))
+    # the single-support shapes are jogging's: a walking plan gets none of these rows (it has stance_load_shape)
     assert FormulationSettings.load().shape_window("vertical_load_peak_window", "walk") is None
     assert FormulationSettings.load().shape_window("fore_aft_switch_window", "walk") is None
 

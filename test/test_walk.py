@@ -37,3 +37,15 @@ def test_walking_has_long_double_supports_and_lower_peak_forces_than_jogging(sol
     for side in ("left", "right"):
         assert mw["grf"][side]["stance_fraction"] > 0.55 > mj["grf"][side]["stance_fraction"]
         assert mw["grf"][side]["vertical_peak_bw"] < mj["grf"][side]["vertical_peak_bw"] - 0.1
+
+
+def test_the_walks_vertical_force_has_two_humps_with_a_low_between_at_every_sample(walked):
+    """stance_load_shape (config/solver.yaml): each foot's load rises through its loading response, falls to a
+    mid-stance low, rises to a second hump and falls through the other double support; checked on the bag's
+    samples (between the nodes too), where the rows hold only at the nodes."""
+    _, walk = walked
+    met = motion_metrics(walk)
+    for side in ("left", "right"):
+        g = met["grf"][side]
+        assert g["vertical_peaks"] == 2, g
+        assert g["vertical_dip_bw"] is not None and g["vertical_dip_bw"] < g["vertical_peak_bw"] - 0.1

@@ -41,6 +41,10 @@ class FormulationSettings:
     # Per gait: the stance foot's fore-aft force (along its sole) brakes (<= 0) before the first fraction of its
     # stance and propels (>= 0) after the second (the fore_aft_shape rows)
     fore_aft_switch_window: tuple[tuple[str, tuple[float, float]], ...] = ()
+    # Per gait: intervals (u0, u1, sign, change) of a foot's stance fraction over which its vertical force rises
+    # (+1) or falls (-1), double supports included, by at least change (BW) from the interval's first node to its
+    # last (the stance_load_shape rows); a gait not listed has no such rows
+    stance_load_shape: tuple[tuple[str, tuple[tuple[float, float, int, float], ...]], ...] = ()
 
     def shape_window(self, name: str, gait: str) -> tuple[float, float] | None:
         """``vertical_load_peak_window`` or ``fore_aft_switch_window`` of ``gait`` (None: no rows)."""
@@ -189,10 +193,35 @@ class FormulationSettings:
                                      f"got {value!r}")
                 windows.append((str(gait), win))
             kwargs[key] = tuple(sorted(windows))
+        if "stance_load_shape" in kwargs:
+            raw = kwargs["stance_load_shape"] or {}
+            if not isinstance(raw, Mapping):
+                raise ValueError(f"config/solver.yaml: stance_load_shape must map gaits to [[u0, u1, sign], ...], "
+                                 f"got {raw!r}")
+            shapes = []
+            for gait, value in raw.items():
+                intervals = []
+                for item in value if isinstance(value, (list, tuple)) else [value]:
+                    item = list(item) + [0.0] if isinstance(item, (list, tuple)) and len(item) == 3 else item
+                    ok = isinstance(item, (list, tuple)) and len(item) == 4 and item[2] in (1, -1) \
+                        and not isinstance(item[2], bool) \
+                        and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in item) \
+                        and 0.0 <= item[0] < item[1] <= 1.0 and 0.0 <= item[3] < 1.0
+                    if not ok:
+                        raise ValueError(f"config/solver.yaml: stance_load_shape.{gait}: each interval must be "
+                                         "[u0, u1, sign] or [u0, u1, sign, change] with 0 <= u0 < u1 <= 1, sign 1 "
+                                         f"or -1 and 0 <= change < 1 (BW), got {item!r}")
+                    intervals.append((float(item[0]), float(item[1]), int(item[2]), float(item[3])))
+                intervals.sort()
+                if any(a[1] > b[0] for a, b in zip(intervals[:-1], intervals[1:])):
+                    raise ValueError(f"config/solver.yaml: stance_load_shape.{gait}: the intervals overlap")
+                shapes.append((str(gait), tuple(intervals)))
+            kwargs["stance_load_shape"] = tuple(sorted(shapes))
         if "contact_order_gaits" in kwargs:
             kwargs["contact_order_gaits"] = tuple(str(g) for g in (kwargs["contact_order_gaits"] or ()))
-        if "transfer_refinement_s" in kwargs:
-            kwargs["transfer_refinement_s"] = tuple(float(v) for v in kwargs["transfer_refinement_s"])
+        for key in ("transfer_refinement_s", "event_refinement_s"):
+            if key in kwargs:
+                kwargs[key] = tuple(float(v) for v in kwargs[key] or ())
         kwargs.update(ipopt=tuple(sorted(ipopt.items())), max_wall_time_s=wall,
                       ipopt_warm_start=tuple(sorted(dict(cfg.get("ipopt_warm_start", {}) or {}).items())),
                       sample_rate_hz=float(cfg.get("sampling", {}).get("rate_hz", cls.sample_rate_hz)))

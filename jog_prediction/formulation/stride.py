@@ -120,7 +120,7 @@ KINEMATIC_BLOCKS = ("contact_height", "contact_velocity", "contact_position", "c
 # indices: heel, midfoot, toe of the left foot, then of the right)
 CONTACT_ORDER_PAIRS = tuple((f + a, f + b) for f in (0, 3) for a, b in ((0, 1), (0, 2), (1, 2)))
 # Rows linear in x across nodes (after the node rows): the continuity rows are always bounded, these by name.
-LINEAR_BLOCKS = ("vertical_load_shape", "fore_aft_shape")
+LINEAR_BLOCKS = ("vertical_load_shape", "fore_aft_shape", "stance_load_shape")
 
 
 @dataclass(frozen=True, eq=False)
@@ -894,6 +894,64 @@ def _single_support_nodes(problem: StrideProblem):
             for hold, ks in own.values()]
 
 
+def foot_vertical_force_row(params: np.ndarray, side: str, double: bool) -> np.ndarray:
+    """The coefficients c with F_z(side) = c . w of one foot's vertical force at a node, w = (force, moment about
+    the origin) of the total ground wrench there: in single support the stance foot's is w_z; in double support
+    split_ground_wrench's share alpha f_z, which is linear in w: alpha = ((p - c_R) . d) / |d|^2 with
+    d = c_L - c_R and p f_z = (-n_y, n_x), so alpha f_z = (d_y n_x - d_x n_y - (c_R . d) f_z) / |d|^2 (the split
+    regularises 1 / f_z and clamps alpha smoothly to [0, 1]; the rows use it unregularised and unclamped)."""
+    c = np.zeros(6)
+    if not double:
+        c[2] = 1.0
+        return c
+    cL, cR = np.asarray(params[0:2], dtype=float), np.asarray(params[2:4], dtype=float)
+    d = cL - cR
+    D = max(float(d @ d), 1e-6)
+    c[2], c[3], c[4] = -float(cR @ d) / D, d[1] / D, -d[0] / D
+    if side == "right":
+        c = -c
+        c[2] += 1.0
+    return c
+
+
+def stance_load_shape_pairs(problem: StrideProblem) -> list[tuple[int, np.ndarray, int, np.ndarray, int, float]]:
+    """(node a, c_a, node b, c_b, sign, least) with sign * (c_b . w_b - c_a . w_a) >= least (BW), for the
+    intervals [u0, u1, sign, change] of a foot's stance fraction that ``settings.stance_load_shape`` lists for
+    the plan's gait (+1: the foot's vertical force rises, -1: it falls; single and double support alike,
+    foot_vertical_force_row): one row with least 0 per pair of consecutive dynamic nodes of that foot's stance
+    that both lie in the interval, and, when change > 0, one more from the interval's first such node to its
+    last with least = change. None for a gait not listed.
+
+    Why (walking): without them the walk's vertical force was not walking's two humps: the heel strike's
+    0.9 BW fell to 0.3 BW before the main peak, and a foot unloaded to ~0 before its toe-off and reloaded
+    (docs/formulation.md, "The walking baseline"), in the double supports, where the jogging's rows (single
+    support only) cannot reach; with the monotone rows alone the second hump was a plateau."""
+    intervals = dict(problem.settings.stance_load_shape).get(problem.plan.gait)
+    if not intervals:
+        return []
+    plan, t = problem.plan, problem.node_times
+    params = problem.groups[0].params
+    own: dict[int, tuple[object, list[int]]] = {}
+    for k, tk in enumerate(t):
+        for hold in plan.stance_footholds(tk):
+            own.setdefault(hold.step_index, (hold, []))[1].append(k)
+
+    def row(k: int, side: str) -> np.ndarray:
+        return foot_vertical_force_row(params[:, k], side, len(plan.stance_footholds(t[k])) == 2)
+
+    rows = []
+    for hold, ks in own.values():
+        span = hold.lift_off_time_s - hold.strike_time_s
+        for u0, u1, sign, change in intervals:
+            inside = [k for k in ks if u0 <= (t[k] - hold.strike_time_s) / span <= u1]
+            rows += [(a, row(a, hold.side), b, row(b, hold.side), int(sign), 0.0)
+                     for a, b in zip(inside[:-1], inside[1:])]
+            if change > 0.0 and len(inside) >= 2:
+                a, b = inside[0], inside[-1]
+                rows.append((a, row(a, hold.side), b, row(b, hold.side), int(sign), float(change)))
+    return rows
+
+
 def fore_aft_shape_nodes(problem: StrideProblem) -> list[tuple[int, float, int]]:
     """(node, foot yaw, sign) with sign * (F . e_foot) >= 0 at that single-support node: -1 (braking) before the
     first fraction of the gait's ``settings.fore_aft_switch_window`` of the foot's stance, +1 (propulsion) after
@@ -920,19 +978,24 @@ def linear_rows(problem: StrideProblem, constraints: str = "all") -> tuple[np.nd
         Gc, lbc, ubc = boundary_rows(problem.basis, problem.plan.heading_rad, problem.boundary, problem.settings)
     pairs = vertical_load_shape_pairs(problem)
     fore = fore_aft_shape_nodes(problem)
-    nc, ns = Gc.shape[0], len(pairs)
-    A = np.zeros((nc + ns + len(fore), problem.n_lifted_variables))
+    stance = stance_load_shape_pairs(problem)
+    nc, ns, nf = Gc.shape[0], len(pairs), len(fore)
+    A = np.zeros((nc + ns + nf + len(stance), problem.n_lifted_variables))
     A[:nc, :problem.n_variables] = Gc
     wcol = problem.lifted_columns(0)  # w = (force, moment) in BW
     for r, (a, b, sign) in enumerate(pairs):
         A[nc + r, wcol[b, 2]], A[nc + r, wcol[a, 2]] = sign, -sign
     for r, (k, yaw, sign) in enumerate(fore):
         A[nc + ns + r, wcol[k, 0]], A[nc + ns + r, wcol[k, 1]] = sign * np.cos(yaw), sign * np.sin(yaw)
+    for r, (a, ca_, b, cb, sign, _) in enumerate(stance):
+        A[nc + ns + nf + r, wcol[b, :]] += sign * cb
+        A[nc + ns + nf + r, wcol[a, :]] -= sign * ca_
     chosen = problem.chosen_blocks(constraints)
 
     def lower(name: str, n: int) -> np.ndarray:
         return np.zeros(n) if chosen is None or name in chosen else np.full(n, -np.inf)
 
-    lb = np.concatenate([lbc, lower("vertical_load_shape", ns), lower("fore_aft_shape", len(fore))])
-    ub = np.concatenate([ubc, np.full(ns + len(fore), np.inf)])
+    lb = np.concatenate([lbc, lower("vertical_load_shape", ns), lower("fore_aft_shape", nf),
+                         lower("stance_load_shape", len(stance)) + np.array([least for *_, least in stance])])
+    ub = np.concatenate([ubc, np.full(ns + nf + len(stance), np.inf)])
     return A, lb, ub
