@@ -212,6 +212,28 @@ step:
 
 # The strides on a curve (cw, ccw; thesis ch. 5): formulation settings they use instead of the straight stride's
 # above (docs/formulation.md, "Curved paths"). Each was a failed ccw audit first.
+# A walk's problems (gait "walk": the stride and the one-step formulation) use these instead of the settings
+# above (formulation/settings.py for_gait); the step's and the curves' own blocks still apply on top.
+walk:
+  formulation:
+    # The 2 m/s walk (strength x 2) pushed a foot's centre of pressure to the edge of its support region across
+    # the first double support, and past it between the nodes (audit limit 5 cm off the contact points; session
+    # 15): with no inset the left foot's 5.60 cm (medially) at t = 0.045 s; with 5 mm the right foot's 5.52 cm at
+    # 0.045 s, between the nodes at 0.0417 and 0.05 s just after the left foot went flat (0.0403 s: its loaded
+    # points, and so its centre in the split, change); with 5 mm and the event nodes below, 5.28 cm at 0.035 s.
+    zmp_lateral_inset_m: 0.01
+    # With 1 cm as well, 5.09 cm at 0.035 s: the right foot's centre of pressure swung 7 cm across and back
+    # within 30 ms while the left heel touched at ~0.03 BW, between the last stage's nodes 10 ms apart. Hence the
+    # stages below, and dynamic nodes 2 and 5 ms after every gait event (foot-flat, heel-off), not only after the
+    # transfers.
+    event_refinement_s: [0.002, 0.005]
+  # The stride's stages with the last on 71 nodes, as the curves' (7 ms apart at 2 m/s, 18 ms at 0.8 m/s)
+  stages:
+  - {name: kinematic, tracking: 1.0, effort: 0.0, constraints: "contact_height,contact_velocity,contact_position,contact_roll"}
+  - {name: ground, tracking: 0.5, effort: 0.5,
+     constraints: "contact_height,contact_velocity,contact_position,contact_roll,unilateral,friction,zmp,flight_wrench"}
+  - {name: tracking+effort, tracking: 0.5, effort: 0.5, constraints: all, nodes: 71}
+
 curved:
   formulation:
     # The trial is a straight jog, upright. Bent along the circle upright, its pelvis runs over the path, between

@@ -82,6 +82,7 @@ def _problem_for(task: JogTask, boundary: StepBoundary | None = None,
     ipopt["tol"] = task.solver.tolerance
     ipopt["constr_viol_tol"] = min(float(ipopt.get("constr_viol_tol", task.solver.tolerance)), task.solver.tolerance)
     settings = dataclasses.replace(settings, ipopt=tuple(sorted(ipopt.items())), max_wall_time_s=task.solver.max_time_s)
+    settings = settings.for_gait(task.gait)
     if boundary is not None:
         settings = step_settings(settings, boundary.step)
     elif task.path != "straight":

@@ -868,6 +868,47 @@ def test_the_support_region_turns_with_the_stance_foot(curved_problem, small_pro
     assert np.array_equal(p[8:10], [1.0, 0.0])  # the straight path's axis: the heading
 
 
+def test_a_walk_uses_the_walk_formulation_settings_and_a_jog_does_not(tmp_path):
+    """config/solver.yaml ``walk.formulation``: a walk's stride and step problems take those values (the step's
+    own block on top), a jog's keep the defaults; unknown names are refused."""
+    import dataclasses
+
+    import yaml
+
+    from jog_msgs_py.task import load_task, thesis_task_path
+    from jog_prediction import pipeline
+    from jog_prediction.formulation.step import StepBoundary
+    from jog_prediction.resources import config_path
+
+    cfg = yaml.safe_load(open(config_path("solver.yaml")))
+    walk = {k: tuple(v) if isinstance(v, list) else v for k, v in cfg["walk"]["formulation"].items()}
+    loaded = dict(FormulationSettings.load().walk_formulation)
+    walk_stages = loaded.pop("stages")
+    assert walk and loaded == walk
+    task = load_task(thesis_task_path())
+    task = dataclasses.replace(task, solver=dataclasses.replace(task.solver, control_points=9, nodes=5))
+    jog = pipeline._problem_for(task)[2].settings
+    assert any(getattr(jog, k) != v for k, v in walk.items())  # else this test shows nothing
+    walking = dataclasses.replace(task, gait="walk", speed_mps=0.8, step_length_m=0.5)
+    s = pipeline._problem_for(walking)[2].settings
+    assert {k: getattr(s, k) for k in walk} == walk and s.stages == walk_stages
+    assert [(st.name, st.constraints) for st in s.stages] == [(st.name, st.constraints) for st in jog.stages]
+    assert s.stages[-1].nodes == 71 and jog.stages[-1].nodes == 51
+    step = dataclasses.replace(walking, formulation="step")
+    expected = {**walk, **{k: v for k, v in FormulationSettings.load().step_formulation if k in walk}}
+    s = pipeline._problem_for(step, StepBoundary("left"))[2].settings
+    assert {k: getattr(s, k) for k in walk} == expected
+    cfg["walk"]["formulation"]["torque_margn"] = 0.05
+    path = tmp_path / "solver.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    with pytest.raises(ValueError, match="walk.formulation: unknown formulation settings \\['torque_margn'\\]"):
+        FormulationSettings.load(str(path))
+    cfg["walk"] = {"formulaton": {}}
+    path.write_text(yaml.safe_dump(cfg))
+    with pytest.raises(ValueError, match="unknown walk settings"):
+        FormulationSettings.load(str(path))
+
+
 def test_a_stride_on_a_curve_uses_the_curved_formulation_settings(tmp_path):
     """config/solver.yaml ``curved.formulation``: the cw / ccw strides' problems take those values, the straight
     stride keeps its own; a name that is not a formulation setting is refused."""
@@ -988,3 +1029,20 @@ def test_the_turn_lean_leans_the_curved_reference_body_toward_the_centre():
             d[:, [gt1, gt2, gt3]] = 0.0
         d[:, gr3] = 0.0
         assert np.abs(d).max() == 0.0
+
+
+def test_event_refinement_adds_dynamic_nodes_after_every_gait_event_and_nothing_else():
+    """walk.formulation event_refinement_s: nodes d after every phase boundary (a walk's foot-flat and heel-off
+    too), on top of the uniform grid, the events, the knots and the transfers' refinement."""
+    from jog_prediction.formulation.stride import _time_nodes
+
+    human = build_human_model()
+    plan = make_gait_plan(gait="walk", speed_mps=0.8, step_length_m=0.5, foot_layout=FootLayout.from_model(human))
+    base = _time_nodes(plan, 21, (0.002,))
+    fine = _time_nodes(plan, 21, (0.002,), (), (0.002, 0.005))
+    T = plan.duration_s
+    added = np.setdiff1d(np.round(fine, 12), np.round(base, 12))
+    wanted = {round(e + d, 12) for e in plan.event_times_s() for d in (0.002, 0.005) if 0.0 < e + d < T}
+    assert set(np.round(base, 12)) <= set(np.round(fine, 12))
+    assert set(added) <= wanted and len(added) >= len(plan.event_times_s())  # more events than transfers
+    assert len([e for e in plan.event_times_s() if 0.0 < e < T]) > 2 * len(plan.double_support_intervals())

@@ -59,6 +59,7 @@ class FormulationSettings:
     flight_wrench_band_bw: float = 0.005
     kinematic_rate_hz: float = 100.0
     transfer_refinement_s: tuple[float, ...] = (0.002, 0.005, 0.01, 0.02)
+    event_refinement_s: tuple[float, ...] = ()  # extra dynamic nodes this long after every gait event
     reference_keep_surge: bool = True
     # On a curve: the reference's whole body leaned into the turn about the path's line on the ground, by the lean
     # of a body whose ground force passes through its centre of mass (formulation/stride.py turn_lean_rad; the
@@ -92,10 +93,18 @@ class FormulationSettings:
     # (name, value) of the formulation settings the strides on a curve (cw, ccw) use instead of the straight
     # stride's (config curved.formulation)
     curved_formulation: tuple[tuple[str, Any], ...] = ()
+    # (name, value) of the formulation settings a walk's problems (gait "walk", stride or step) use instead of the
+    # jog's (config walk.formulation)
+    walk_formulation: tuple[tuple[str, Any], ...] = ()
     ipopt: tuple[tuple[str, Any], ...] = ()
     ipopt_warm_start: tuple[tuple[str, Any], ...] = ()  # extra IPOPT options of the stages after the first
     max_wall_time_s: float = 300.0
     sample_rate_hz: float = 200.0
+
+    def for_gait(self, gait: str) -> "FormulationSettings":
+        """The settings of a ``gait``'s problems: ``walk_formulation`` over these for a walk (config/solver.yaml
+        ``walk``), these for a jog."""
+        return dataclasses.replace(self, **dict(self.walk_formulation)) if gait == "walk" else self
 
     def on_curve(self) -> "FormulationSettings":
         """The settings of a stride on a curve (cw, ccw): ``curved_formulation`` over these (config/solver.yaml
@@ -131,12 +140,18 @@ class FormulationSettings:
         unknown_curved = set(curved) - {"formulation", "stages"}
         if unknown_curved:
             raise ValueError(f"config/solver.yaml: unknown curved settings {sorted(unknown_curved)}")
+        walk = dict(cfg.get("walk", {}) or {})
+        if set(walk) - {"formulation", "stages"}:
+            raise ValueError(f"config/solver.yaml: unknown walk settings {sorted(set(walk) - {'formulation', 'stages'})}")
+        walk_form = _hashable(dict(walk.get("formulation", {}) or {}))
+        if walk.get("stages"):
+            walk_form["stages"] = stage_list(walk["stages"])
         step_form = _hashable(dict(step.get("formulation", {}) or {}))
         curved_form = _hashable(dict(curved.get("formulation", {}) or {}))
         if curved.get("stages"):
             curved_form["stages"] = stage_list(curved["stages"])
         known = {f.name for f in dataclasses.fields(cls)}
-        for where, mapping in (("step", step_form), ("curved", curved_form)):
+        for where, mapping in (("step", step_form), ("curved", curved_form), ("walk", walk_form)):
             bad = sorted(set(mapping) - known)
             if bad:
                 raise ValueError(f"config/solver.yaml: {where}.formulation: unknown formulation settings {bad}")
@@ -233,7 +248,8 @@ class FormulationSettings:
                       step_junction_position_band_m=float(step.get("junction_position_band_m", 0.001)),
                       step_end_tolerance=float(step.get("end_tolerance", 0.0)),
                       step_formulation=tuple(sorted(step_form.items())),
-                      curved_formulation=tuple(sorted(curved_form.items())))
+                      curved_formulation=tuple(sorted(curved_form.items())),
+                      walk_formulation=tuple(sorted(walk_form.items())))
         settings = cls(**kwargs)
         if overrides:
             settings = dataclasses.replace(settings, **dict(overrides))

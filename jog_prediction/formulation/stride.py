@@ -565,9 +565,11 @@ def _merge_times(*arrays: np.ndarray) -> np.ndarray:
 
 
 def _time_nodes(plan: GaitPlan, n_nodes: int, refine_after_s: Sequence[float] = (),
-                knots: Sequence[float] = ()) -> np.ndarray:
+                knots: Sequence[float] = (), refine_after_events_s: Sequence[float] = ()) -> np.ndarray:
     """Uniform nodes, the gait events, the spline's knots, and extra nodes just before and after each double
-    support: there the load and the ZMP move from one foot to the other, faster than a uniform grid resolves.
+    support: there the load and the ZMP move from one foot to the other, faster than a uniform grid resolves;
+    and ``refine_after_events_s`` after every gait event (a walk's foot-flat and heel-off as well: a foot's
+    loaded points, and so its centre in the double-support split, change there).
 
     q'' of a cubic spline is piecewise linear with kinks at the knots, so the needed wrench and the torques
     are extreme there: the worst violations of a solve on a uniform grid sat at knots, between nodes.
@@ -575,6 +577,7 @@ def _time_nodes(plan: GaitPlan, n_nodes: int, refine_after_s: Sequence[float] = 
     T = plan.duration_s
     extra = [t for start, end in plan.double_support_intervals() for d in refine_after_s
              for t in (start - d, end + d, T + start - d)]  # T + start: the transfer at t = 0 recurs at T
+    extra += [e + d for e in plan.event_times_s() for d in refine_after_events_s]
     extra = np.array([t for t in extra if 0.0 < t < T])
     return _merge_times(np.linspace(0.0, T, n_nodes), np.clip(plan.event_times_s(), 0.0, T), extra,
                         np.clip(np.asarray(knots, dtype=float), 0.0, T))
@@ -705,7 +708,8 @@ def with_nodes(problem: StrideProblem, nodes: int) -> StrideProblem:
     settings = dataclasses.replace(problem.settings, nodes=nodes)
     plan = problem.plan
     dyn, kin = problem.groups
-    t_nodes = _time_nodes(plan, nodes, settings.transfer_refinement_s, problem.basis.interior_knots())
+    t_nodes = _time_nodes(plan, nodes, settings.transfer_refinement_s, problem.basis.interior_knots(),
+                          settings.event_refinement_s)
     t_kin = _kinematic_times(plan, t_nodes, settings.kinematic_rate_hz)
     groups = (_group(dyn.name, dyn.function, dyn.rows, t_nodes, plan, settings, _dynamic_bounds, effort=True),
               _group(kin.name, kin.function, kin.rows, t_kin, plan, settings, _kinematic_bounds, effort=False))
@@ -727,7 +731,8 @@ def build_stride_problem(human: HumanModel, plan: GaitPlan, reference: Reference
     T = plan.duration_s
     basis = BSplineBasis.clamped_uniform(settings.control_points, T)
     dyn_rows, dyn_fn, kin_rows, kin_fn, sample_fn = _cached_node_functions(human, settings)
-    t_nodes = _time_nodes(plan, settings.nodes, settings.transfer_refinement_s, basis.interior_knots())
+    t_nodes = _time_nodes(plan, settings.nodes, settings.transfer_refinement_s, basis.interior_knots(),
+                          settings.event_refinement_s)
     t_kin = _kinematic_times(plan, t_nodes, settings.kinematic_rate_hz)
     groups = (_group("dynamic", dyn_fn, dyn_rows, t_nodes, plan, settings, _dynamic_bounds, effort=True),
               _group("kinematic", kin_fn, kin_rows, t_kin, plan, settings, _kinematic_bounds, effort=False))
