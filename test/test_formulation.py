@@ -868,6 +868,26 @@ def test_the_support_region_turns_with_the_stance_foot(curved_problem, small_pro
     assert np.array_equal(p[8:10], [1.0, 0.0])  # the straight path's axis: the heading
 
 
+def _block_settings(block: str):
+    """(solver.yaml as a dict, ``block``'s formulation settings as loaded, its stages, a small thesis task) for
+    the tests of the settings blocks that some problems use instead of the defaults (``walk``, ``curved``)."""
+    import dataclasses
+
+    import yaml
+
+    from jog_msgs_py.task import load_task, thesis_task_path
+    from jog_prediction.resources import config_path
+
+    cfg = yaml.safe_load(open(config_path("solver.yaml")))
+    values = {k: tuple(v) if isinstance(v, list) else v for k, v in cfg[block]["formulation"].items()}
+    loaded = dict(getattr(FormulationSettings.load(), f"{block}_formulation"))
+    stages = loaded.pop("stages")
+    assert values and loaded == values
+    task = load_task(thesis_task_path())
+    task = dataclasses.replace(task, solver=dataclasses.replace(task.solver, control_points=9, nodes=5))
+    return cfg, values, stages, task
+
+
 def test_a_walk_uses_the_walk_formulation_settings_and_a_jog_does_not(tmp_path):
     """config/solver.yaml ``walk.formulation``: a walk's stride and step problems take those values (the step's
     own block on top), a jog's keep the defaults; unknown names are refused."""
@@ -875,18 +895,10 @@ def test_a_walk_uses_the_walk_formulation_settings_and_a_jog_does_not(tmp_path):
 
     import yaml
 
-    from jog_msgs_py.task import load_task, thesis_task_path
     from jog_prediction import pipeline
     from jog_prediction.formulation.step import StepBoundary
-    from jog_prediction.resources import config_path
 
-    cfg = yaml.safe_load(open(config_path("solver.yaml")))
-    walk = {k: tuple(v) if isinstance(v, list) else v for k, v in cfg["walk"]["formulation"].items()}
-    loaded = dict(FormulationSettings.load().walk_formulation)
-    walk_stages = loaded.pop("stages")
-    assert walk and loaded == walk
-    task = load_task(thesis_task_path())
-    task = dataclasses.replace(task, solver=dataclasses.replace(task.solver, control_points=9, nodes=5))
+    cfg, walk, walk_stages, task = _block_settings("walk")
     jog = pipeline._problem_for(task)[2].settings
     assert any(getattr(jog, k) != v for k, v in walk.items())  # else this test shows nothing
     walking = dataclasses.replace(task, gait="walk", speed_mps=0.8, step_length_m=0.5)
@@ -916,17 +928,9 @@ def test_a_stride_on_a_curve_uses_the_curved_formulation_settings(tmp_path):
 
     import yaml
 
-    from jog_msgs_py.task import load_task, thesis_task_path
     from jog_prediction import pipeline
-    from jog_prediction.resources import config_path
 
-    cfg = yaml.safe_load(open(config_path("solver.yaml")))
-    curved = {k: tuple(v) if isinstance(v, list) else v for k, v in cfg["curved"]["formulation"].items()}
-    loaded = dict(FormulationSettings.load().curved_formulation)
-    curved_stages = loaded.pop("stages")
-    assert curved and loaded == curved
-    task = load_task(thesis_task_path())
-    task = dataclasses.replace(task, solver=dataclasses.replace(task.solver, control_points=9, nodes=5))
+    cfg, curved, curved_stages, task = _block_settings("curved")
     straight = pipeline._problem_for(task)[2].settings
     assert any(getattr(straight, k) != v for k, v in curved.items())  # else this test shows nothing
     for path in ("cw", "ccw"):

@@ -63,14 +63,19 @@ def _jsonable(x: Any) -> Any:
 
 
 # ---- subject and loads ------------------------------------------------------------------------------------
-@lru_cache(maxsize=16)
-def _urdf_link_masses(urdf: str) -> dict[str, float]:
-    root = ET.fromstring(urdf)
+@lru_cache(maxsize=32)
+def _urdf_values(urdf: str, element: str, path: str, attribute: str) -> dict[str, float]:
+    """{name: the attribute of the child at ``path``} of every <element> of the URDF that has it."""
     out = {}
-    for link in root.iter("link"):
-        mass = link.find("inertial/mass")
-        out[link.get("name", "")] = float(mass.get("value")) if mass is not None else 0.0
+    for node in ET.fromstring(urdf).iter(element):
+        child = node.find(path)
+        if child is not None and child.get(attribute) is not None:
+            out[node.get("name", "")] = float(child.get(attribute))
     return out
+
+
+def _urdf_link_masses(urdf: str) -> dict[str, float]:
+    return _urdf_values(urdf, "link", "inertial/mass", "value")  # a massless link is absent: 0 to its readers
 
 
 def loads_kg(motion: Any) -> dict[str, float]:
@@ -94,17 +99,6 @@ def subject_mass_kg(motion: Any) -> float:
     return subject_weight_n(motion) / _gravity()
 
 
-@lru_cache(maxsize=16)
-def _urdf_efforts(urdf: str) -> dict[str, float]:
-    root = ET.fromstring(urdf)
-    out = {}
-    for joint in root.iter("joint"):
-        limit = joint.find("limit")
-        if limit is not None and limit.get("effort") is not None:
-            out[joint.get("name", "")] = float(limit.get("effort"))
-    return out
-
-
 def strength_use(motion: Any, mass_kg: float, worst: int = 5) -> dict[str, Any]:
     """The torques against a reference subject's strength: for each actuated DOF its peak of tau / tau^U
     (tau > 0) or tau / tau^L (tau < 0), with the static limits of config/torque_limits.yaml for the motion's
@@ -114,7 +108,7 @@ def strength_use(motion: Any, mass_kg: float, worst: int = 5) -> dict[str, Any]:
     from ..model.limits import load_torque_limits
 
     ref = load_torque_limits(mass_kg)
-    efforts = _urdf_efforts(motion.urdf)
+    efforts = _urdf_values(motion.urdf, "joint", "limit", "effort")
     tau = np.asarray(motion.tau, dtype=float)
     ratios, scales = [], []
     for j, name in enumerate(motion.dof_names):
