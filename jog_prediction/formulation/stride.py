@@ -974,7 +974,8 @@ def fore_aft_shape_nodes(problem: StrideProblem) -> list[tuple[int, float, int]]
 
 def linear_rows(problem: StrideProblem, constraints: str = "all") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(A, lb, ub) of the rows linear in the NLP's x (``problem.n_lifted_variables`` columns): the continuity
-    rows (always bounded), then the vertical_load_shape rows (bounded when the stage's constraints name them)."""
+    rows (always bounded), then the vertical_load_shape, fore_aft_shape and stance_load_shape rows (bounded when
+    the stage's constraints name them)."""
     if problem.boundary is None:
         X = ca.MX.sym("x", problem.n_variables)
         gc, lbc, ubc = continuity_rows(problem, ca.reshape(X, problem.basis.n_ctrl, NDOF))
