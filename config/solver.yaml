@@ -224,8 +224,10 @@ walk:
     zmp_lateral_inset_m: 0.01
     # With 1 cm as well, 5.09 cm at 0.035 s: the right foot's centre of pressure swung 7 cm across and back
     # within 30 ms while the left heel touched at ~0.03 BW, between the last stage's nodes 10 ms apart. Hence the
-    # stages below, and dynamic nodes 2 and 5 ms after every gait event (foot-flat, heel-off), not only after the
-    # transfers.
+    # stages below, and dynamic nodes 2 and 5 ms before and after every gait event (foot-flat, heel-off), not
+    # only around the transfers. Before as well: with nodes after the events only, the 0.8 m/s walk's left foot
+    # fell to 0.04 BW just before its heel-off and jumped back to 0.16 BW there (the split's share jumps with the
+    # foot's centre), which the stance_load_shape rows between two nodes after the event could not see.
     event_refinement_s: [0.002, 0.005]
   # The stride's stages with the last on 71 nodes, as the curves' (7 ms apart at 2 m/s, 18 ms at 0.8 m/s)
   stages:

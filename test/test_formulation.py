@@ -1036,8 +1036,8 @@ def test_the_turn_lean_leans_the_curved_reference_body_toward_the_centre():
 
 
 def test_event_refinement_adds_dynamic_nodes_after_every_gait_event_and_nothing_else():
-    """walk.formulation event_refinement_s: nodes d after every phase boundary (a walk's foot-flat and heel-off
-    too), on top of the uniform grid, the events, the knots and the transfers' refinement."""
+    """walk.formulation event_refinement_s: nodes d before and after every phase boundary (a walk's foot-flat and
+    heel-off too), on top of the uniform grid, the events, the knots and the transfers' refinement."""
     from jog_prediction.formulation.stride import _time_nodes
 
     human = build_human_model()
@@ -1046,7 +1046,8 @@ def test_event_refinement_adds_dynamic_nodes_after_every_gait_event_and_nothing_
     fine = _time_nodes(plan, 21, (0.002,), (), (0.002, 0.005))
     T = plan.duration_s
     added = np.setdiff1d(np.round(fine, 12), np.round(base, 12))
-    wanted = {round(e + d, 12) for e in plan.event_times_s() for d in (0.002, 0.005) if 0.0 < e + d < T}
+    wanted = {round(e + d, 12) for e in plan.event_times_s() for d in (-0.005, -0.002, 0.002, 0.005)
+              if 0.0 < e + d < T}
     assert set(np.round(base, 12)) <= set(np.round(fine, 12))
     assert set(added) <= wanted and len(added) >= len(plan.event_times_s())  # more events than transfers
     assert len([e for e in plan.event_times_s() if 0.0 < e < T]) > 2 * len(plan.double_support_intervals())

@@ -568,8 +568,9 @@ def _time_nodes(plan: GaitPlan, n_nodes: int, refine_after_s: Sequence[float] = 
                 knots: Sequence[float] = (), refine_after_events_s: Sequence[float] = ()) -> np.ndarray:
     """Uniform nodes, the gait events, the spline's knots, and extra nodes just before and after each double
     support: there the load and the ZMP move from one foot to the other, faster than a uniform grid resolves;
-    and ``refine_after_events_s`` after every gait event (a walk's foot-flat and heel-off as well: a foot's
-    loaded points, and so its centre in the double-support split, change there).
+    and ``refine_after_events_s`` before and after every gait event (a walk's foot-flat and heel-off as well: a
+    foot's loaded points, and so its centre and share in the double-support split, jump there, and rows that
+    compare consecutive nodes, stance_load_shape's, see the jump only with a node on either side).
 
     q'' of a cubic spline is piecewise linear with kinks at the knots, so the needed wrench and the torques
     are extreme there: the worst violations of a solve on a uniform grid sat at knots, between nodes.
@@ -577,7 +578,7 @@ def _time_nodes(plan: GaitPlan, n_nodes: int, refine_after_s: Sequence[float] = 
     T = plan.duration_s
     extra = [t for start, end in plan.double_support_intervals() for d in refine_after_s
              for t in (start - d, end + d, T + start - d)]  # T + start: the transfer at t = 0 recurs at T
-    extra += [e + d for e in plan.event_times_s() for d in refine_after_events_s]
+    extra += [e + sign * d for e in plan.event_times_s() for d in refine_after_events_s for sign in (-1.0, 1.0)]
     extra = np.array([t for t in extra if 0.0 < t < T])
     return _merge_times(np.linspace(0.0, T, n_nodes), np.clip(plan.event_times_s(), 0.0, T), extra,
                         np.clip(np.asarray(knots, dtype=float), 0.0, T))
