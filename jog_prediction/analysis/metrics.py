@@ -105,6 +105,7 @@ def strength_use(motion: Any, mass_kg: float, worst: int = 5) -> dict[str, Any]:
     body mass at strength x 1 (the dynamic limits of the solve are lower away from the optimal angle and at
     speed, so this understates what a motion asks of a reference subject). ``strength_scale``: the motion's
     model's effort limits (its URDF) over the reference's, i.e. how strong the subject that was solved is."""
+    from ..model.joints import DOF_INDEX
     from ..model.limits import load_torque_limits
 
     ref = load_torque_limits(mass_kg)
@@ -112,7 +113,7 @@ def strength_use(motion: Any, mass_kg: float, worst: int = 5) -> dict[str, Any]:
     tau = np.asarray(motion.tau, dtype=float)
     ratios, scales = [], []
     for j, name in enumerate(motion.dof_names):
-        i = ref.dof_names.index(name) if name in ref.dof_names else -1
+        i = DOF_INDEX.get(name, -1)
         if i < 0 or not ref.actuated[i]:
             continue
         t = tau[:, j]
