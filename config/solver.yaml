@@ -285,8 +285,9 @@ ipopt:
   mumps_permuting_scaling: 0
   # MUMPS's own scaling (ICNTL(8)) stays at its default (77, automatic): without it (mumps_scaling: 0) the straight
   # stride took 72.5 s against 78.0 s (the same 219 iterations and solution), but the one-step formulation took
-  # another path, 592 s in the suite against 320 s, to a joined stride whose position jumped 0.40 rad at the
-  # junction (test_step.py); session 14, docs/formulation.md "Speed (session 14)".
+  # another path, 592 s in the suite against 320 s (a 0.40 rad change in one sample at the junction, which
+  # test_step.py then rejected; session 16 found such a change to be a fast, continuous wrist); session 14,
+  # docs/formulation.md "Speed (session 14)".
   print_level: 0
 
 # The stages after the first start from the previous stage's solution and multipliers. Without these, IPOPT pushed

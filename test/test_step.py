@@ -257,11 +257,23 @@ def test_the_joined_stride_passes_the_audit_and_its_torques_are_inverse_dynamics
 
 def test_the_steps_meet_in_position_and_the_stride_returns_to_its_start(step_solved):
     _, rec, _ = step_solved
-    q = np.asarray(rec.q)
-    mid = int(np.argmin(np.abs(rec.time_s - 0.5 * rec.time_s[-1])))
-    # no jump in position across the junction sample (eq. 3.16), though the velocities may change there
-    step = np.abs(np.diff(q, axis=0))
-    assert np.max(step[mid - 1:mid + 1]) < 3 * np.max(np.median(step, axis=0)) + 1e-3
+    q, qd, qdd = (np.asarray(x) for x in (rec.q, rec.qd, rec.qdd))
+    t = np.asarray(rec.time_s)
+    mid = int(np.argmin(np.abs(t - 0.5 * t[-1])))
+    assert t[mid] == pytest.approx(0.5 * t[-1], abs=1e-9)  # the junction is a sample: the left step's last
+    # No jump in position at the junction (eq. 3.16), though the velocities may change there (the arms' and the
+    # untracked DOFs' by tens of rad/s: docs/formulation.md). Within a knot span each DOF is one cubic, so the
+    # right step's first sample, extrapolated back with its q, q', q'' and the span's constant third derivative,
+    # lands on the junction's q exactly if the positions meet. A sample-to-sample difference cannot tell a jump
+    # from a fast wrist: this test once failed on 0.39 rad in one 5 ms sample, continuous, on one machine's path.
+    dt = t[mid + 1] - t[mid]
+    jerk = (qdd[mid + 2] - qdd[mid + 1]) / dt
+    from_right = q[mid + 1] - qd[mid + 1] * dt + 0.5 * qdd[mid + 1] * dt ** 2 - jerk * dt ** 3 / 6
+    assert np.max(np.abs(from_right - q[mid])) < 1e-5
+    # the same extrapolation within the left step, where nothing is joined: what the check reads as no jump
+    jerk = (qdd[mid - 1] - qdd[mid - 2]) / dt
+    inside = q[mid - 2] + qd[mid - 2] * dt + 0.5 * qdd[mid - 2] * dt ** 2 + jerk * dt ** 3 / 6
+    assert np.max(np.abs(inside - q[mid - 1])) < 1e-5
     gt1 = DOF_INDEX["GT1"]
     keep = np.arange(NDOF) != gt1
     assert np.max(np.abs(q[-1, keep] - q[0, keep])) < 1e-3
