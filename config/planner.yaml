@@ -17,3 +17,4 @@
       stature_m: 1.80        # m; eq. 4.1's normalising height (the thesis does not state SANTOS's stature)
       mass_kg: 83.26         # kg; thesis sec. 3.2.1: body weight 816.78 N / 9.81 m/s^2
       sex: "male"            # de Leva (1996) male segment tables
+      strength_scale: 1.0    # every torque limit x this (task subject.strength_scale; 1: config/torque_limits.yaml)

@@ -686,3 +686,23 @@ def test_parameters_come_from_planner_yaml_and_are_checked(tmp_path):
     bad = subprocess.run([str(BIN / "planner_node"), "--ros-args", "-p", "warm_up:=maybe"], env=env,
                          cwd=tmp_path, capture_output=True, text=True, timeout=30)
     assert bad.returncode == 2 and "warm_up must be true or false" in bad.stderr, (bad.stdout, bad.stderr)
+    assert "'strength_scale': 1.0" in text, text
+    bad = subprocess.run([str(BIN / "planner_node"), "--ros-args", "-p", "default_subject.strength_scale:=9.0"],
+                         env=env, cwd=tmp_path, capture_output=True, text=True, timeout=30)
+    assert bad.returncode == 2 and "default_subject.strength_scale" in bad.stderr, (bad.stdout, bad.stderr)
+
+
+def test_a_partial_subject_takes_the_nodes_default_strength():
+    """default_subject.strength_scale fills a task's subject like its other fields; the task's own value wins."""
+    from jog_prediction.nodes.planner_node import PlannerConfig, load_parameter_defaults, parse_task
+
+    values = load_parameter_defaults()
+    values["default_subject.strength_scale"] = 1.5
+    config = PlannerConfig.from_parameters(values)
+    assert parse_task(json.dumps({"id": "a", "subject": {"mass_kg": 70.0}}), config).subject.strength_scale == 1.5
+    assert parse_task(json.dumps({"id": "b"}), config).subject.strength_scale == 1.5
+    task = parse_task(json.dumps({"id": "c", "subject": {"strength_scale": 2.0}}), config)
+    assert task.subject.strength_scale == 2.0 and task.subject.mass_kg == pytest.approx(83.26)
+    values["default_subject.strength_scale"] = 0.1
+    with pytest.raises(ValueError, match="parameter default_subject.strength_scale"):
+        PlannerConfig.from_parameters(values)

@@ -69,7 +69,7 @@ from jog_msgs_py.task import (
 NODE_NAME = "jog_planner"
 MIN_SAMPLE_RATE_HZ = 100.0  # interfaces.md: samples at >= 100 Hz
 PROGRESS_PERIOD_S = 0.2  # at most one progress event per 0.2 s (plus the first iteration of every stage)
-SUBJECT_FIELDS = ("stature_m", "mass_kg", "sex")
+SUBJECT_FIELDS = ("stature_m", "mass_kg", "sex", "strength_scale")
 TERMINAL_EVENTS = ("succeeded", "failed", "cancelled", "rejected")
 
 
