@@ -39,6 +39,9 @@ STEP_PATHS = ("straight",)
 
 @dataclass(frozen=True)
 class Prediction:
+    """A task's outcome. ``motion`` is set when it succeeded, and also when IPOPT converged but the motion failed
+    the physics audit (``audit`` says how; ``success`` False), so that it can be looked at: never published."""
+
     task: JogTask
     summary: SolveSummary
     motion: Motion | None = None
@@ -154,7 +157,8 @@ def predict(task: JogTask, progress: ProgressFn | None = None, sample_rate_hz: f
             report = audit_motion(motion, periodicity="stride")
     if not report.passed:
         summary = dataclasses.replace(summary, success=False, message="IPOPT converged but the physics audit fails: " + report.failure_reason())
-        return Prediction(task=task, summary=summary, plan=plan, audit=report)
+        return Prediction(task=task, summary=summary, plan=plan, audit=report,
+                          motion=dataclasses.replace(motion, summary=summary))
     motion = dataclasses.replace(motion, summary=summary)
     _store(cache, problem, solution)
     return Prediction(task=task, summary=summary, motion=motion, plan=plan, audit=report)
@@ -241,7 +245,8 @@ def _predict_steps(task: JogTask, progress: ProgressFn | None, sample_rate_hz: f
     if not report.passed:
         summary = dataclasses.replace(summary, success=False,
                                       message="IPOPT converged but the physics audit fails: " + report.failure_reason())
-        return Prediction(task=task, summary=summary, plan=plan, audit=report)
+        return Prediction(task=task, summary=summary, plan=plan, audit=report,
+                          motion=dataclasses.replace(motion, summary=summary))
     _store(cache, left, left_solution)
     _store(cache, right, right_solution)
     return Prediction(task=task, summary=summary, motion=motion, plan=plan, audit=report)

@@ -71,3 +71,36 @@ def test_jog_analyze_flags_a_bag_whose_physics_do_not_add_up(tmp_path):
     r = _run("jog-analyze", str(bag), "--plots", tmp_path / "plots", "--periodicity", "none", cwd=tmp_path)
     assert "AUDIT FAILED" in r.stdout
     assert any(p.suffix == ".png" for p in (tmp_path / "plots").iterdir())
+
+
+def test_keep_failed_writes_a_motion_that_fails_the_audit_apart(tmp_path, monkeypatch, capsys):
+    """A converged motion that fails the physics audit is no result: exit 1 and no bag, and with --keep-failed
+    its bag under OUT/audit_failed/<id>/ for diagnosis, its recorded result saying success false and why."""
+    from jog_prediction import pipeline
+    from jog_prediction.analysis.audit import audit_motion
+    from jog_prediction.bag import read_motion
+    from jog_prediction.cli import predict as cli
+    from jog_prediction.motion import SolveStage
+    from jog_prediction.solver.ipopt import StrideSolution
+
+    def converged_at_the_initial_guess(problem, progress=None, max_wall_time_s=None, warm=None):
+        stage = SolveStage("stand-in", {"tracking": 0.5, "effort": 0.5}, True, "Solve_Succeeded", 1, 1.0, 0.0, 0.0)
+        return StrideSolution(problem.x0.copy(), SolveSummary("", True, "", {"tracking": 0.0, "effort": 0.0}, 0.0,
+                                                               1, 1.0, (stage,), extra={"cached_start": "none"}))
+
+    monkeypatch.setattr(pipeline, "solve_stride", converged_at_the_initial_guess)
+    args = ["solve", str(TASK), "--set", "id=unaudited", "--set", "solver.nodes=5", "--set", "solver.control_points=6",
+            "--out", str(tmp_path / "bags"), "--no-cache"]
+    assert cli.main(args) == 1
+    last = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert last["success"] is False and "the physics audit fails" in last["message"] and last["bag_path"] is None
+    assert not (tmp_path / "bags").exists()
+    assert cli.main(args + ["--keep-failed"]) == 1
+    out, err = capsys.readouterr()
+    last = json.loads(out.strip().splitlines()[-1])
+    bag = tmp_path / "bags" / "audit_failed" / "unaudited"
+    assert last["success"] is False and "the physics audit fails" in last["message"] and last["bag_path"] == str(bag)
+    assert f"jog-analyze {bag}" in err and not (tmp_path / "bags" / "unaudited").exists()
+    rec = read_motion(bag)
+    assert rec.result["success"] is False and rec.result["message"] == last["message"]
+    assert not audit_motion(rec, periodicity="stride").passed

@@ -2,6 +2,9 @@
 
 Progress goes to stderr; the last stdout line is the JSON result summary (the fields of /jog_planner/result).
 Exit status: 0 solved (bag written to DIR/<id>/), 1 the solve failed (reason in the summary), 2 invalid task.
+With ``--keep-failed`` a motion that IPOPT converged to but that fails the physics audit is written as well, to
+DIR/audit_failed/<id>/, its result saying success false and why (exit status still 1): for whoever diagnoses it
+with ``jog-analyze``.
 """
 from __future__ import annotations
 
@@ -26,6 +29,9 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--overwrite", action="store_true", help="replace an existing bag of the same id")
     s.add_argument("--no-cache", action="store_true",
                    help="solve from the reference even if this task was solved before (and store nothing)")
+    s.add_argument("--keep-failed", action="store_true",
+                   help="write a converged motion that fails the physics audit to OUT/audit_failed/<task id>/ "
+                        "(exit status still 1)")
     return p
 
 
@@ -67,6 +73,14 @@ def main(argv: list[str] | None = None) -> int:
     start_ns = time.time_ns()
     if not result.success:
         print(f"jog-predict: failed: {result.summary.message}", file=sys.stderr)
+        if args.keep_failed and result.motion is not None:  # converged, audit failed (pipeline.Prediction)
+            out = Path(args.out) / "audit_failed"
+            summary = ResultSummary.from_motion(result.motion, start_stamp_ns=start_ns, bag_path=str(out / task.id))
+            bag = write_motion_bag(result.motion, out, start_ns, result_json=summary.to_dict(),
+                                   overwrite=args.overwrite)
+            print(f"jog-predict: wrote the motion that fails the audit to {bag} (jog-analyze {bag})", file=sys.stderr)
+            print(summary.to_json())
+            return 1
         print(ResultSummary.from_solve_summary(result.summary).to_json())
         return 1
     summary = ResultSummary.from_motion(result.motion, start_stamp_ns=start_ns,
