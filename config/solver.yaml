@@ -33,6 +33,15 @@ formulation:
   reference_time_alignment: events
   tracking_dof_weights: {GT1: 1000.0, GT2: 1000.0, GT3: 1000.0, GR1: 10.0, GR2: 10.0, GR3: 10.0}
   tracking_mean_free_dofs: [GT3]
+  # The 17 DOFs with no counterpart in the trial (neck, clavicles, wrists' flexion and deviation, subtalar, mid-foot;
+  # docs/reference.md) have the reference value 0 and, at 0 here, no tracking weight. Nothing holds them then: their
+  # effort, normalised by the largest torque limit of all (eq. 2.4), is tiny. The default stride's lower neck bends
+  # through 1.35 rad, the head a mass that the balance uses, and its wrists flex through 2.26 rad at up to 37.7 rad/s;
+  # the step's left wrist passes its junction at -91 rad/s. A weight here holds them near that 0. With 1 (and a 5 mm
+  # lateral ZMP inset) the stride stays within 0.73 rad and 11 rad/s and passes the audit, but the 40 lb backpack
+  # fails it (right ankle plantar flexion 1.02x its effort between nodes), so it is not the default yet
+  # (session 16, docs/formulation.md "The one-step formulation").
+  untracked_neutral_weight: 0.0
   # Ground contact (thesis eq. 2.11): equalities at every node over-determine a 9-point spline (solver notes),
   # so loaded contact points are held within narrow bands instead.
   flight_wrench_band_bw: 0.005  # |needed wrench| in flight nodes, fraction of body weight (jogging has none)

@@ -6,6 +6,8 @@ the audit (test_audit.py and the solve tests).
 """
 from __future__ import annotations
 
+import dataclasses
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -299,10 +301,32 @@ def test_tracking_weights_come_from_the_settings(small_problem):
     w = small_problem.tracking_dof_weights
     listed = dict(small_problem.settings.tracking_dof_weights)
     assert listed, "config/solver.yaml lists per-DOF weights"
+    untracked = ~small_problem.tracked
     for name, value in listed.items():
-        assert w[DOF_INDEX[name]] == value * small_problem.tracked[DOF_INDEX[name]]
+        assert w[DOF_INDEX[name]] == value and small_problem.tracked[DOF_INDEX[name]]
     assert w[DOF_INDEX["LeftKnee_ExtensionFlexion"]] == 1.0
-    assert np.all(w[~small_problem.tracked] == 0.0)
+    # the untracked DOFs' distance from neutral (the reference holds 0 there) weighs untracked_neutral_weight
+    # (0 in config/solver.yaml, which says why)
+    assert untracked.sum() == 17 and np.all(small_problem.tracking_reference[:, untracked] == 0.0)
+    assert np.all(w[untracked] == small_problem.settings.untracked_neutral_weight)
+    assert not untracked[DOF_INDEX["LeftKnee_ExtensionFlexion"]] and untracked[DOF_INDEX["LowerNeck_LeftRightBending"]]
+    held = dataclasses.replace(small_problem, settings=dataclasses.replace(small_problem.settings,
+                                                                           untracked_neutral_weight=0.5))
+    assert np.all(held.tracking_dof_weights[untracked] == 0.5)
+    assert np.array_equal(held.tracking_dof_weights[~untracked], w[~untracked])
+
+
+def test_the_untracked_neutral_weight_is_a_number_at_least_zero(tmp_path):
+    import yaml
+    from jog_prediction.resources import config_path
+
+    cfg = yaml.safe_load(open(config_path("solver.yaml")))
+    for bad in (-1.0, "1e-2", True):
+        cfg["formulation"]["untracked_neutral_weight"] = bad
+        path = tmp_path / "solver.yaml"
+        path.write_text(yaml.safe_dump(cfg))
+        with pytest.raises(ValueError, match="untracked_neutral_weight must be a number >= 0"):
+            FormulationSettings.load(str(path))
 
 
 def test_tracking_weights_of_unknown_dofs_are_refused(tmp_path):

@@ -69,6 +69,9 @@ class FormulationSettings:
     # "uniform": every DOF at t / T
     reference_time_alignment: str = "events"
     tracking_dof_weights: tuple[tuple[str, float], ...] = ()  # (DOF name, weight); the others weigh 1
+    # The weight of an untracked DOF's squared distance from its neutral value 0 (the reference's value there) in
+    # the same integral (config/solver.yaml says why it is not 0)
+    untracked_neutral_weight: float = 0.0
     # DOFs whose tracking error has its (quadrature-weighted) mean removed: their shape is tracked, not their level
     tracking_mean_free_dofs: tuple[str, ...] = ()
     stages: tuple[StageSettings, ...] = (StageSettings("tracking", 1.0, 0.0), StageSettings("tracking+effort", 0.5, 0.5))
@@ -232,6 +235,11 @@ class FormulationSettings:
                     raise ValueError(f"config/solver.yaml: stance_load_shape.{gait}: the intervals overlap")
                 shapes.append((str(gait), tuple(intervals)))
             kwargs["stance_load_shape"] = tuple(sorted(shapes))
+        if "untracked_neutral_weight" in kwargs:
+            value = kwargs["untracked_neutral_weight"]
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not float(value) >= 0.0:
+                raise ValueError(f"config/solver.yaml: untracked_neutral_weight must be a number >= 0, got {value!r}")
+            kwargs["untracked_neutral_weight"] = float(value)
         if "contact_order_gaits" in kwargs:
             kwargs["contact_order_gaits"] = tuple(str(g) for g in (kwargs["contact_order_gaits"] or ()))
         for key in ("transfer_refinement_s", "event_refinement_s"):

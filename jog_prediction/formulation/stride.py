@@ -187,11 +187,12 @@ class StrideProblem:
 
     @property
     def tracking_dof_weights(self) -> np.ndarray:
-        """(55,) weight of each DOF's squared tracking error: 0 where untracked, else the settings' weight."""
+        """(55,) weight of each DOF's squared tracking error: the settings' weight where tracked; where untracked
+        (the reference holds 0 there), ``untracked_neutral_weight``, which holds the DOF near neutral."""
         w = np.ones(NDOF)
         for name, value in self.settings.tracking_dof_weights:
             w[DOF_INDEX[name]] = value
-        return w * self.tracked
+        return np.where(self.tracked, w, float(self.settings.untracked_neutral_weight))
 
     @property
     def tracking_mean_free(self) -> np.ndarray:
