@@ -70,7 +70,7 @@ class FormulationSettings:
     reference_time_alignment: str = "events"
     tracking_dof_weights: tuple[tuple[str, float], ...] = ()  # (DOF name, weight); the others weigh 1
     # The weight of an untracked DOF's squared distance from its neutral value 0 (the reference's value there) in
-    # the same integral (config/solver.yaml says why it is not 0)
+    # the same integral; 0: they move freely (config/solver.yaml says what a weight does)
     untracked_neutral_weight: float = 0.0
     # DOFs whose tracking error has its (quadrature-weighted) mean removed: their shape is tracked, not their level
     tracking_mean_free_dofs: tuple[str, ...] = ()
