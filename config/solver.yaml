@@ -34,14 +34,15 @@ formulation:
   tracking_dof_weights: {GT1: 1000.0, GT2: 1000.0, GT3: 1000.0, GR1: 10.0, GR2: 10.0, GR3: 10.0}
   tracking_mean_free_dofs: [GT3]
   # The 17 DOFs with no counterpart in the trial (neck, clavicles, wrists' flexion and deviation, subtalar, mid-foot;
-  # docs/reference.md) have the reference value 0 and, at 0 here, no tracking weight. Nothing holds them then: their
-  # effort, normalised by the largest torque limit of all (eq. 2.4), is tiny. The default stride's lower neck bends
-  # through 1.35 rad, the head a mass that the balance uses, and its wrists flex through 2.26 rad at up to 37.7 rad/s;
-  # the step's left wrist passes its junction at -91 rad/s. A weight here holds them near that 0. With 1 (and a 5 mm
-  # lateral ZMP inset) the stride stays within 0.73 rad and 11 rad/s and passes the audit, but the 40 lb backpack
-  # fails it (right ankle plantar flexion 1.02x its effort between nodes), so it is not the default yet
-  # (session 16, docs/formulation.md "The one-step formulation").
-  untracked_neutral_weight: 0.0
+  # docs/reference.md) have the reference value 0. With no weight here (0, until session 16) nothing held them: their
+  # effort, normalised by the largest torque limit of all (eq. 2.4), is tiny. The default stride's lower neck bent
+  # through 1.35 rad, the head a mass that the balance used, and its wrists flexed through 2.26 rad at up to
+  # 37.7 rad/s; the step's left wrist passed its junction at -91 rad/s. This weight holds them near that 0: 1, the weight of a
+  # tracked DOF (an assumption: a neutral posture where nothing was measured). With 0.1 the neck still bent through
+  # 1.24 rad and the ground stage took 479 iterations instead of 92; with 1 they stay within 0.73 rad and 11 rad/s.
+  # It needed the margin, inset and cap below for the straight stride and its loads (session 16,
+  # docs/formulation.md "The one-step formulation").
+  untracked_neutral_weight: 1.0
   # Ground contact (thesis eq. 2.11): equalities at every node over-determine a 9-point spline (solver notes),
   # so loaded contact points are held within narrow bands instead.
   flight_wrench_band_bw: 0.005  # |needed wrench| in flight nodes, fraction of body weight (jogging has none)
@@ -100,8 +101,10 @@ formulation:
   # and the 0.1 BW.
   stance_load_shape: {walk: [[0.0, 0.2, 1], [0.3, 0.45, -1, 0.1], [0.55, 0.7, 1, 0.1], [0.8, 1.0, -1]]}
   # The torque rows hold at the nodes; this fraction of the limit is kept free for the excursion between them
-  # (the audit checks every 5 ms sample; a run without it exceeded a static limit by 2 % between nodes).
-  torque_margin: 0.03
+  # (the audit checks every 5 ms sample; a run without it exceeded a static limit by 2 % between nodes). 3 % until
+  # session 16; with the untracked DOFs held near neutral the 40 lb stride's right ankle plantar flexion peaked
+  # between nodes at 1.02x its effort with 3 %, so 5 %, as the steps had.
+  torque_margin: 0.05
   # Coulomb friction as a pyramid inside the cone of mu = 1 (the audit's |F_t| <= F_z): mu / sqrt(2).
   friction_pyramid_mu: 0.7
   # ZMP in the foot support region (eq. 2.12): the hull of the loaded contact points, grown by this margin
@@ -109,15 +112,17 @@ formulation:
   zmp_margin_m: 0.01
   # Across the foot the region is half the foot's width less this inset. With the full half-width (4.95 cm) and
   # the 1 cm along margin its corners lie 5.05 cm from the contact points' line, beyond the audit's 5 cm; a ccw
-  # solve's centre of pressure went 5.04 cm off its foot there. 0 for the straight stride, which passes with
-  # 4.0 cm; the steps and the curves use 5 mm (step.formulation, curved.formulation below).
-  zmp_lateral_inset_m: 0.0
+  # solve's centre of pressure went 5.04 cm off its foot there. 0 for the straight stride until session 16 (it
+  # passed with 4.0 cm); with the untracked DOFs held near neutral its right foot's went 5.16 cm off at t = 0.662 s,
+  # with 5 mm 4.0 cm. The steps and the curves have their own 5 mm as well, the walk 1 cm.
+  zmp_lateral_inset_m: 0.005
   # The dynamic strength (eq. 2.8) allows more than the static limit on its eccentric side; the URDF's effort
   # limit, which the audit checks, is the static one. true caps the strength rows at the effort (the ccw solve
-  # needs it: upper spine rotation 52.7 N*m against 45). Off by default: with it the straight solve's last stage
-  # took 152 iterations instead of 54 (same solution: tracking 1.1832 against 1.1827). The steps and the curves
-  # cap (step.formulation, curved.formulation below).
-  strength_effort_cap: false
+  # needs it: upper spine rotation 52.7 N*m against 45). Off for the straight stride until session 16 (with it its
+  # last stage took 152 iterations instead of 54 then, the same solution); with the untracked DOFs held near neutral
+  # and a 5 % margin the 40 lb stride's upper spine rotation reached 46.6 N*m against its 45 (1.04x) without it.
+  # The steps and the curves cap as well (step.formulation, curved.formulation below).
+  strength_effort_cap: true
   # Continuity of accelerations (eq. 4.8): |q''(0) - q''(T)| <= epsilon, thesis range 0.001-10.
   acceleration_continuity_epsilon: 10.0  # the large end of the range: the stride starts at a toe strike
   # Regularisation of 1/F_z in the double-support force split (fraction of body weight).

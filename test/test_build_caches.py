@@ -41,7 +41,7 @@ def test_node_functions_are_shared_by_model_and_settings_only():
     a = _problem(human, settings)
     b = _problem(human, dataclasses.replace(settings, nodes=5))  # another grid: the same functions
     assert a.groups[0].function is b.groups[0].function and a.groups[1].function is b.groups[1].function
-    capped = _problem(human, dataclasses.replace(settings, strength_effort_cap=True))
+    capped = _problem(human, dataclasses.replace(settings, strength_effort_cap=not settings.strength_effort_cap))
     assert capped.groups[0].function is not a.groups[0].function
     loaded = _problem(build_human_model(loads=Loads(backpack_kg=18.14)), settings)
     assert loaded.groups[0].function is not a.groups[0].function

@@ -38,7 +38,8 @@ def test_the_key_follows_the_problem_not_the_time_limit(base):
         base.settings, cached_start_max_iter=7, cached_start_effort_hessian="gauss_newton", cached_start_mu_init=1e-2,
         cached_start_near_violation=0.5))) == problem_key(base)
     others = [_problem(backpack_kg=18.14), _problem(speed_mps=2.2), _problem(nodes=5),
-              dataclasses.replace(base, settings=dataclasses.replace(base.settings, torque_margin=0.05))]
+              dataclasses.replace(base, settings=dataclasses.replace(base.settings,
+                                                                     torque_margin=base.settings.torque_margin + 0.02))]
     keys = {problem_key(p) for p in others}
     assert problem_key(base) not in keys and len(keys) == len(others)
 

@@ -212,6 +212,23 @@ def test_hip_and_knee_move_with_jogging_amplitude(solved):
         assert -130.0 <= knee.min() <= -50.0, f"{side} knee peak flexion {knee.min():.0f} deg"
 
 
+def test_the_head_hands_and_clavicles_stay_near_neutral(solved):
+    """The DOFs with no counterpart in the trial (neck, clavicles, wrists, subtalar, mid-foot) are held near neutral
+    (config/solver.yaml untracked_neutral_weight): untracked, the lower neck bent through 1.35 rad (77 deg) and the
+    wrists flexed through 2.26 rad at up to 37.7 rad/s, a head and hands no runner has."""
+    _, rec, _, _ = solved
+    from jog_prediction.model.joints import DOF_NAMES
+    from jog_prediction.reference import load_reference_stride
+
+    names = [n for n, t in zip(DOF_NAMES, load_reference_stride().tracked) if not t]
+    assert len(names) == 17 and "LowerNeck_LeftRightBending" in names and "LeftWrist_ExtensionFlexion" in names
+    q, qd = np.asarray(rec.q), np.asarray(rec.qd)
+    for n in names:
+        i = rec.dof_names.index(n)
+        span, fastest = float(np.ptp(q[:, i])), float(np.abs(qd[:, i]).max())
+        assert span < 1.0 and fastest < 20.0, f"{n}: range {span:.2f} rad, up to {fastest:.1f} rad/s"
+
+
 def test_jog_analyze_writes_the_thesis_figures(solved, tmp_path):
     _, _, bag, _ = solved
     proc = subprocess.run([str(BIN / "jog-analyze"), str(bag), "--plots", str(tmp_path)],

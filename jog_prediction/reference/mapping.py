@@ -23,7 +23,8 @@ small-angle equivalents (and a test checks the matrix path against them). Hinges
 What has no counterpart gets no tracking weight (``tracked`` False) and the neutral value 0: the clavicles
 and the neck (the Rajagopal torso is one rigid body from the lumbar joint to the head), and every DOF whose
 source coordinate is constant over the trial (coordinates locked in the IK: subtalar, mtp and wrist in this
-trial), because a constant there is the model's default, not a measurement.
+trial), because a constant there is the model's default, not a measurement. (The formulation still holds them
+near that 0 with a weight of its own, config/solver.yaml untracked_neutral_weight: nothing else would.)
 """
 from __future__ import annotations
 
