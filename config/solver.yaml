@@ -121,7 +121,9 @@ formulation:
   # needs it: upper spine rotation 52.7 N*m against 45). Off for the straight stride until session 16 (with it its
   # last stage took 152 iterations instead of 54 then, the same solution); with the untracked DOFs held near neutral
   # and a 5 % margin the 40 lb stride's upper spine rotation reached 46.6 N*m against its 45 (1.04x) without it.
-  # The steps and the curves cap as well (step.formulation, curved.formulation below).
+  # The steps and the curves cap as well (step.formulation, curved.formulation below). The cap is its own rows
+  # (effort_cap, linear in the torques) since session 17: as a smooth minimum inside the strength rows the
+  # straight stride's last stage took 269 iterations, with the rows 107 (the same solution; docs/formulation.md).
   strength_effort_cap: true
   # Continuity of accelerations (eq. 4.8): |q''(0) - q''(T)| <= epsilon, thesis range 0.001-10.
   acceleration_continuity_epsilon: 10.0  # the large end of the range: the stride starts at a toe strike

@@ -411,18 +411,24 @@ def test_a_walking_stance_foot_keeps_its_unloaded_points_above_its_loaded_ones(s
     assert np.array_equal(lb[sl], jlb) and np.array_equal(ub[sl], jub)
 
 def test_torque_limit_scale_widens_only_the_torque_rows(small_problem):
-    prob = small_problem
+    import dataclasses
+
+    settings = dataclasses.replace(small_problem.settings, strength_effort_cap=True)  # with the effort_cap rows
+    ref = load_reference_stride(small_problem.human)
+    prob = build_stride_problem(small_problem.human, small_problem.plan,
+                                plan_reference(ref, small_problem.plan, settings), ref.tracked, settings)
     (lb1, ub1), (klb1, kub1) = prob.stage_bounds("all")
     (lb2, ub2), (klb2, kub2) = prob.stage_bounds("all", torque_limit_scale=2.0)
     rows = prob.groups[0].rows
     ts = rows.slice("torque_static")
     assert np.array_equal(lb2[ts], 2.0 * lb1[ts]) and np.array_equal(ub2[ts], 2.0 * ub1[ts])
-    for name in ("strength_upper", "strength_lower"):
+    for name in ("strength_upper", "strength_lower", "effort_cap"):
         sl = rows.slice(name)
         m = prob.settings.torque_margin
         assert np.allclose(ub1[sl], -m) and np.allclose(ub2[sl], 1.0 - m)  # tau may exceed the curve by one peak
+    assert rows.slice("effort_cap").stop > rows.slice("effort_cap").start
     others = np.ones(rows.size, dtype=bool)
-    for name in ("torque_static", "strength_upper", "strength_lower"):
+    for name in ("torque_static", "strength_upper", "strength_lower", "effort_cap"):
         others[rows.slice(name)] = False
     assert np.array_equal(lb1[others], lb2[others]) and np.array_equal(ub1[others], ub2[others])
     assert np.array_equal(klb1, klb2) and np.array_equal(kub1, kub2)
@@ -516,16 +522,20 @@ def test_double_support_cop_rows_keep_each_foot_centre_of_pressure_on_its_own_fo
 
 
 def test_strength_rows_never_allow_more_than_the_urdf_effort(small_problem):
-    """strength_effort_cap: the dynamic strength (eq. 2.8) capped at the effort limit the URDF declares (the
-    audit checks it): its eccentric side would allow more."""
+    """strength_effort_cap: beside the dynamic strength rows (eq. 2.8, whose eccentric side would allow more), the
+    effort_cap rows bound the strength DOFs' torques by the effort limit the URDF declares (the audit checks it),
+    with the same margin; without the cap there are no such rows."""
     from jog_prediction.model.limits import load_strength_model, load_torque_limits
 
     import dataclasses
 
     prob = small_problem
-    settings = dataclasses.replace(prob.settings, strength_effort_cap=True)
     human, plan = prob.human, prob.plan
     ref = load_reference_stride(human)
+    uncapped = build_stride_problem(human, plan, plan_reference(ref, plan, prob.settings), ref.tracked,
+                                    dataclasses.replace(prob.settings, strength_effort_cap=False))
+    assert uncapped.groups[0].rows.slice("effort_cap").stop == uncapped.groups[0].rows.slice("effort_cap").start
+    settings = dataclasses.replace(prob.settings, strength_effort_cap=True)
     prob = build_stride_problem(human, plan, plan_reference(ref, plan, settings), ref.tracked, settings)
     dyn = prob.groups[0]
     rows = dyn.rows
@@ -535,9 +545,13 @@ def test_strength_rows_never_allow_more_than_the_urdf_effort(small_problem):
     idx = list(strength.dof_indices)
     effort = np.maximum(np.abs(torque.lower[idx]), np.abs(torque.upper[idx]))
     peak_hi, peak_lo = strength.positive.tau_peak, strength.negative.tau_peak
+    m = prob.settings.torque_margin
+    lb, ub = prob.stage_bounds("all")[0]
+    cap = rows.slice("effort_cap")
+    assert cap.stop - cap.start == 2 * len(idx) and np.allclose(ub[cap], -m) and np.all(np.isneginf(lb[cap]))
     rng = np.random.default_rng(3)
     p = dyn.params[:, 0]
-    capped = uncapped = 0
+    beyond = 0
     for _ in range(20):
         q = np.clip(prob.x0.reshape(NDOF, -1)[:, 0] + rng.normal(scale=0.3, size=NDOF),
                     prob.lbx.reshape(NDOF, -1)[:, 0], prob.ubx.reshape(NDOF, -1)[:, 0])
@@ -546,16 +560,15 @@ def test_strength_rows_never_allow_more_than_the_urdf_effort(small_problem):
         g, tau_n = dyn.function(q, v, a, p, np.zeros(6))
         g, tau_n = np.array(g).ravel(), np.array(tau_n).ravel()
         tau_s = np.array([tau_n[act.index(i)] for i in idx]) * torque.abs_max
-        s_hi = tau_s - peak_hi * g[rows.slice("strength_upper")]
-        s_lo = tau_s + peak_lo * g[rows.slice("strength_lower")]
+        up, down = np.split(g[cap], 2)
+        # the rows are the torque's distance from +-effort in the strength rows' units
+        assert np.allclose(tau_s - peak_hi * up, effort) and np.allclose(tau_s + peak_lo * down, -effort)
+        # the strength rows are the uncapped curve: where it lies beyond the effort, the cap rows bind first
         lo_raw, hi_raw = strength.bounds(q, v)
-        assert np.all(s_hi <= effort + 1e-9) and np.all(s_lo >= -effort - 1e-9)
-        assert np.all(s_hi <= hi_raw + 1e-9) and np.all(s_lo >= lo_raw - 1e-9)
-        far = hi_raw < effort - 5.0
-        assert np.allclose(s_hi[far], hi_raw[far], atol=0.06)  # the smoothing: 1^2 / (4 * 5 N*m)
-        capped += int(np.count_nonzero(hi_raw > effort + 1.0))
-        uncapped += int(np.count_nonzero(far))
-    assert capped > 0 and uncapped > 0  # both sides of the cap were exercised
+        assert np.allclose(tau_s - peak_hi * g[rows.slice("strength_upper")], hi_raw)
+        assert np.allclose(tau_s + peak_lo * g[rows.slice("strength_lower")], lo_raw)
+        beyond += int(np.count_nonzero(hi_raw > effort + 1.0) + np.count_nonzero(lo_raw < -effort - 1.0))
+    assert beyond > 0  # the eccentric side's curve exceeded the effort, which only the cap rows hold
 
 
 def test_a_stronger_subjects_torque_rows_and_effort_normalisation_use_its_strength(small_problem):

@@ -53,7 +53,7 @@ class FormulationSettings:
     friction_pyramid_mu: float = 0.7
     zmp_margin_m: float = 0.01
     zmp_lateral_inset_m: float = 0.0
-    strength_effort_cap: bool = False  # the dynamic strength bounds capped at the URDF effort limits
+    strength_effort_cap: bool = False  # effort_cap rows: the strength DOFs' torques within the URDF effort limits
     acceleration_continuity_epsilon: float = 1.0
     double_support_fz_regularisation_bw: float = 0.02
     flight_wrench_band_bw: float = 0.005

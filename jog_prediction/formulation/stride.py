@@ -265,7 +265,7 @@ class StrideProblem:
                 if "torque_static" in names:
                     sl = g.rows.slice("torque_static")
                     lb[sl], ub[sl] = lb[sl] * torque_limit_scale, ub[sl] * torque_limit_scale
-                for name in ("strength_upper", "strength_lower"):
+                for name in ("strength_upper", "strength_lower", "effort_cap"):
                     if name in names:
                         sl = g.rows.slice(name)
                         ub[sl] = np.where(np.isfinite(ub[sl]), ub[sl] + (torque_limit_scale - 1.0), ub[sl])
@@ -375,20 +375,24 @@ def _node_functions(human: HumanModel, sym: SymbolicModel, torque: TorqueLimits,
     lo, hi = torque.lower, torque.upper
     static_rows = ca.vertcat(*[(2 * tau[i] - (hi[i] + lo[i])) / (hi[i] - lo[i]) for i in static_idx])
     s_lo, s_hi = strength.bounds(q, v)
-    if settings.strength_effort_cap:
-        # Capped at the URDF effort limit, max(|lower|, |upper|) of the static limits, which the published model
-        # declares and the audit checks: the strength model's eccentric side (f_vel > 1) allows more, and a ccw
-        # solve used it (upper spine rotation 52.7 N*m against 45). Smoothly (at most 0.5 N*m below the
-        # smaller, 1 N*m smoothing), so the rows stay twice differentiable. Off by default: config/solver.yaml.
-        effort = ca.DM([max(abs(lo[i]), abs(hi[i])) for i in strength_idx])
-        s_hi = _smin(s_hi, effort, 1.0)
-        s_lo = _smax(s_lo, -effort, 1.0)
     tau_s = ca.vertcat(*[tau[i] for i in strength_idx])
     peak_hi = ca.DM(strength.positive.tau_peak)
     peak_lo = ca.DM(strength.negative.tau_peak)
     strength_upper = (tau_s - s_hi) / peak_hi  # <= 0
     strength_lower = (s_lo - tau_s) / peak_lo  # <= 0
-
+    # strength_effort_cap: the URDF effort limit, max(|lower|, |upper|) of the static limits, which the published
+    # model declares and the audit checks, bounds the torque as rows of their own beside the strength rows: the
+    # strength model's eccentric side (f_vel > 1) allows more, and a ccw solve used it (upper spine rotation
+    # 52.7 N*m against 45). Until session 17 the strength curve itself was capped by a smooth minimum (1 N*m
+    # smoothing); its curvature where the curve crosses the effort kept the straight stride's last stage at
+    # IPOPT's first barrier parameter for ~190 iterations (269 in all), against 107 with these linear rows
+    # (docs/formulation.md, "Speed (session 17)").
+    cap_idx = strength_idx if settings.strength_effort_cap else []
+    if cap_idx:
+        effort = ca.DM([max(abs(lo[i]), abs(hi[i])) for i in strength_idx])
+        effort_rows = ca.vertcat((tau_s - effort) / peak_hi, (-effort - tau_s) / peak_lo)  # <= 0
+    else:
+        effort_rows = ca.SX(0, 1)
     fx, fy, fz = W[0], W[1], W[2]
     mu = settings.friction_pyramid_mu
     friction = ca.vertcat(mu * fz - fx, mu * fz + fx, mu * fz - fy, mu * fz + fy)
@@ -409,14 +413,15 @@ def _node_functions(human: HumanModel, sym: SymbolicModel, torque: TorqueLimits,
         ("torque_static", len(static_idx)),
         ("strength_upper", len(strength_idx)),
         ("strength_lower", len(strength_idx)),
+        ("effort_cap", 2 * len(cap_idx)),
         ("unilateral", 1),
         ("friction", 4),
         ("zmp", 4),
         ("double_support_cop", 4),
         ("flight_wrench", 6),
     ))
-    g = ca.vertcat(W_needed / bw - w, static_rows, strength_upper, strength_lower, fz / bw, friction / bw,
-                   zmp_rows, ds_rows, w)
+    g = ca.vertcat(W_needed / bw - w, static_rows, strength_upper, strength_lower, effort_rows, fz / bw,
+                   friction / bw, zmp_rows, ds_rows, w)
     assert g.shape[0] == dyn_rows.size
     tau_n = ca.vertcat(*[tau[int(i)] for i in act]) / torque.effort_normaliser
     dyn_fn = ca.Function("stride_node", [q, v, a, p, w], [g, tau_n], ["q", "v", "a", "p", "w"], ["g", "tau_n"])
@@ -466,6 +471,7 @@ def _dynamic_bounds(rows: NodeRows, plan: GaitPlan, t: float,
     lb[rows.slice("torque_static")], ub[rows.slice("torque_static")] = -1.0 + m, 1.0 - m
     ub[rows.slice("strength_upper")] = -m
     ub[rows.slice("strength_lower")] = -m
+    ub[rows.slice("effort_cap")] = -m
     if plan.stance_feet(t):
         lb[rows.slice("unilateral")] = 0.0
         # In single support away from the transfers the stance foot carries the body: a load near zero
