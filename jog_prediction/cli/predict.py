@@ -71,23 +71,24 @@ def main(argv: list[str] | None = None) -> int:
     elif cached != "none":
         print(f"jog-predict: cached solutions: {cached} (--no-cache solves from the reference)", file=sys.stderr)
     start_ns = time.time_ns()
+
+    def write(out: Path):
+        """The motion's bag in out/<id>/, its recorded result (success as the prediction says) printed."""
+        summary = ResultSummary.from_motion(result.motion, start_stamp_ns=start_ns, bag_path=str(out / task.id))
+        bag = write_motion_bag(result.motion, out, start_ns, result_json=summary.to_dict(), overwrite=args.overwrite)
+        print(summary.to_json())
+        return bag
+
     if not result.success:
         print(f"jog-predict: failed: {result.summary.message}", file=sys.stderr)
         if args.keep_failed and result.motion is not None:  # converged, audit failed (pipeline.Prediction)
-            out = Path(args.out) / "audit_failed"
-            summary = ResultSummary.from_motion(result.motion, start_stamp_ns=start_ns, bag_path=str(out / task.id))
-            bag = write_motion_bag(result.motion, out, start_ns, result_json=summary.to_dict(),
-                                   overwrite=args.overwrite)
+            bag = write(Path(args.out) / "audit_failed")
             print(f"jog-predict: wrote the motion that fails the audit to {bag} (jog-analyze {bag})", file=sys.stderr)
-            print(summary.to_json())
             return 1
         print(ResultSummary.from_solve_summary(result.summary).to_json())
         return 1
-    summary = ResultSummary.from_motion(result.motion, start_stamp_ns=start_ns,
-                                        bag_path=str(Path(args.out) / task.id))
-    bag = write_motion_bag(result.motion, args.out, start_ns, result_json=summary.to_dict(), overwrite=args.overwrite)
+    bag = write(Path(args.out))
     print(f"jog-predict: wrote {bag}", file=sys.stderr)
-    print(summary.to_json())
     return 0
 
 
