@@ -422,12 +422,11 @@ def test_torque_limit_scale_widens_only_the_torque_rows(small_problem):
     rows = prob.groups[0].rows
     ts = rows.slice("torque_static")
     assert np.array_equal(lb2[ts], 2.0 * lb1[ts]) and np.array_equal(ub2[ts], 2.0 * ub1[ts])
-    cap = rows.slice("effort_cap")
-    assert cap.stop > cap.start and np.array_equal(lb2[cap], 2.0 * lb1[cap]) and np.array_equal(ub2[cap], 2.0 * ub1[cap])
-    for name in ("strength_upper", "strength_lower"):
+    for name in ("strength_upper", "strength_lower", "effort_cap"):
         sl = rows.slice(name)
         m = prob.settings.torque_margin
         assert np.allclose(ub1[sl], -m) and np.allclose(ub2[sl], 1.0 - m)  # tau may exceed the curve by one peak
+    assert rows.slice("effort_cap").stop > rows.slice("effort_cap").start
     others = np.ones(rows.size, dtype=bool)
     for name in ("torque_static", "strength_upper", "strength_lower", "effort_cap"):
         others[rows.slice(name)] = False
@@ -525,7 +524,7 @@ def test_double_support_cop_rows_keep_each_foot_centre_of_pressure_on_its_own_fo
 def test_strength_rows_never_allow_more_than_the_urdf_effort(small_problem):
     """strength_effort_cap: beside the dynamic strength rows (eq. 2.8, whose eccentric side would allow more), the
     effort_cap rows bound the strength DOFs' torques by the effort limit the URDF declares (the audit checks it),
-    with the static rows' margin; without the cap there are no such rows."""
+    with the same margin; without the cap there are no such rows."""
     from jog_prediction.model.limits import load_strength_model, load_torque_limits
 
     import dataclasses
@@ -549,7 +548,7 @@ def test_strength_rows_never_allow_more_than_the_urdf_effort(small_problem):
     m = prob.settings.torque_margin
     lb, ub = prob.stage_bounds("all")[0]
     cap = rows.slice("effort_cap")
-    assert cap.stop - cap.start == len(idx) and np.allclose(ub[cap], 1.0 - m) and np.allclose(lb[cap], -1.0 + m)
+    assert cap.stop - cap.start == 2 * len(idx) and np.allclose(ub[cap], -m) and np.all(np.isneginf(lb[cap]))
     rng = np.random.default_rng(3)
     p = dyn.params[:, 0]
     beyond = 0
@@ -561,8 +560,9 @@ def test_strength_rows_never_allow_more_than_the_urdf_effort(small_problem):
         g, tau_n = dyn.function(q, v, a, p, np.zeros(6))
         g, tau_n = np.array(g).ravel(), np.array(tau_n).ravel()
         tau_s = np.array([tau_n[act.index(i)] for i in idx]) * torque.abs_max
-        # the rows are the torque over its effort limit, within +-1 less the margin as the static rows
-        assert np.allclose(g[cap] * effort, tau_s)
+        up, down = np.split(g[cap], 2)
+        # the rows are the torque's distance from +-effort in the strength rows' units
+        assert np.allclose(tau_s - peak_hi * up, effort) and np.allclose(tau_s + peak_lo * down, -effort)
         # the strength rows are the uncapped curve: where it lies beyond the effort, the cap rows bind first
         lo_raw, hi_raw = strength.bounds(q, v)
         assert np.allclose(tau_s - peak_hi * g[rows.slice("strength_upper")], hi_raw)

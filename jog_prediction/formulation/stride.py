@@ -262,11 +262,10 @@ class StrideProblem:
                 raise ValueError(f"torque_limit_scale must be >= 1, got {torque_limit_scale}")
             for (lb, ub), g in zip(out, self.groups):
                 names = dict(g.rows.blocks)
-                for name in ("torque_static", "effort_cap"):
-                    if name in names:
-                        sl = g.rows.slice(name)
-                        lb[sl], ub[sl] = lb[sl] * torque_limit_scale, ub[sl] * torque_limit_scale
-                for name in ("strength_upper", "strength_lower"):
+                if "torque_static" in names:
+                    sl = g.rows.slice("torque_static")
+                    lb[sl], ub[sl] = lb[sl] * torque_limit_scale, ub[sl] * torque_limit_scale
+                for name in ("strength_upper", "strength_lower", "effort_cap"):
                     if name in names:
                         sl = g.rows.slice(name)
                         ub[sl] = np.where(np.isfinite(ub[sl]), ub[sl] + (torque_limit_scale - 1.0), ub[sl])
@@ -382,16 +381,16 @@ def _node_functions(human: HumanModel, sym: SymbolicModel, torque: TorqueLimits,
     strength_upper = (tau_s - s_hi) / peak_hi  # <= 0
     strength_lower = (s_lo - tau_s) / peak_lo  # <= 0
     # strength_effort_cap: the URDF effort limit, max(|lower|, |upper|) of the static limits, which the published
-    # model declares and the audit checks, bounds the strength DOFs' torques in rows of their own, tau / effort
-    # within +-(1 - margin) as the static rows: the strength model's eccentric side (f_vel > 1) allows more, and a
-    # ccw solve used it (upper spine rotation 52.7 N*m against 45). Until session 17 the strength curve itself
-    # was capped by a smooth minimum (1 N*m smoothing, curved where the curve crosses the effort); with it the
-    # straight stride's last stage stayed at IPOPT's first barrier parameter for ~190 of its 269 iterations, with
-    # these rows it takes 111 in all to the same solution (docs/formulation.md, "Speed (session 17)").
+    # model declares and the audit checks, bounds the torque as rows of their own beside the strength rows: the
+    # strength model's eccentric side (f_vel > 1) allows more, and a ccw solve used it (upper spine rotation
+    # 52.7 N*m against 45). Until session 17 the strength curve itself was capped by a smooth minimum (1 N*m
+    # smoothing); its curvature where the curve crosses the effort kept the straight stride's last stage at
+    # IPOPT's first barrier parameter for ~190 iterations (269 in all), against 107 with these linear rows
+    # (docs/formulation.md, "Speed (session 17)").
     cap_idx = strength_idx if settings.strength_effort_cap else []
     if cap_idx:
         effort = ca.DM([max(abs(lo[i]), abs(hi[i])) for i in strength_idx])
-        effort_rows = tau_s / effort
+        effort_rows = ca.vertcat((tau_s - effort) / peak_hi, (-effort - tau_s) / peak_lo)  # <= 0
     else:
         effort_rows = ca.SX(0, 1)
     fx, fy, fz = W[0], W[1], W[2]
@@ -414,7 +413,7 @@ def _node_functions(human: HumanModel, sym: SymbolicModel, torque: TorqueLimits,
         ("torque_static", len(static_idx)),
         ("strength_upper", len(strength_idx)),
         ("strength_lower", len(strength_idx)),
-        ("effort_cap", len(cap_idx)),
+        ("effort_cap", 2 * len(cap_idx)),
         ("unilateral", 1),
         ("friction", 4),
         ("zmp", 4),
@@ -472,7 +471,7 @@ def _dynamic_bounds(rows: NodeRows, plan: GaitPlan, t: float,
     lb[rows.slice("torque_static")], ub[rows.slice("torque_static")] = -1.0 + m, 1.0 - m
     ub[rows.slice("strength_upper")] = -m
     ub[rows.slice("strength_lower")] = -m
-    lb[rows.slice("effort_cap")], ub[rows.slice("effort_cap")] = -1.0 + m, 1.0 - m
+    ub[rows.slice("effort_cap")] = -m
     if plan.stance_feet(t):
         lb[rows.slice("unilateral")] = 0.0
         # In single support away from the transfers the stance foot carries the body: a load near zero
