@@ -381,12 +381,14 @@ def _node_functions(human: HumanModel, sym: SymbolicModel, torque: TorqueLimits,
     strength_upper = (tau_s - s_hi) / peak_hi  # <= 0
     strength_lower = (s_lo - tau_s) / peak_lo  # <= 0
     # strength_effort_cap: the URDF effort limit, max(|lower|, |upper|) of the static limits, which the published
-    # model declares and the audit checks, bounds the torque as rows of their own beside the strength rows: the
-    # strength model's eccentric side (f_vel > 1) allows more, and a ccw solve used it (upper spine rotation
-    # 52.7 N*m against 45). Until session 17 the strength curve itself was capped by a smooth minimum (1 N*m
-    # smoothing); its curvature where the curve crosses the effort kept the straight stride's last stage at
-    # IPOPT's first barrier parameter for ~190 iterations (269 in all), against 107 with these linear rows
-    # (docs/formulation.md, "Speed (session 17)").
+    # model declares and the audit checks, bounds the strength DOFs' torques in rows of their own beside the
+    # strength rows, with the same margin (a fraction of the curve's peak): the strength model's eccentric side
+    # (f_vel > 1) allows more, and a ccw solve used it (upper spine rotation 52.7 N*m against 45). Until session
+    # 17 the strength curve itself was capped by a smooth minimum (1 N*m smoothing, curved where the curve
+    # crosses the effort); with it the straight stride's last stage stayed at IPOPT's first barrier parameter
+    # for ~190 of its 269 iterations, with these rows it takes 107. One two-sided row per DOF (half the rows)
+    # took 111 with the static rows' margin (a fraction of the effort) but 527 at 2.2 m/s, and failed its audit
+    # there; with this margin 74 at 2 m/s, to a 2 % worse solution (docs/formulation.md, "Speed (session 17)").
     cap_idx = strength_idx if settings.strength_effort_cap else []
     if cap_idx:
         effort = ca.DM([max(abs(lo[i]), abs(hi[i])) for i in strength_idx])
