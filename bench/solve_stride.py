@@ -96,7 +96,7 @@ def main() -> None:
     build_s = time.perf_counter() - t0
     nlp = StrideNLP(problem)
     print(f"stride: L = {plan.step_length_m:.4f} m, T = {T:.4f} s, {nlp.nx} variables ({nlp.n_ctrl_vars} control "
-          f"points + lifted ground wrenches); problem built in {build_s:.2f} s")
+          f"points + lifted ground wrenches and strength torques); problem built in {build_s:.2f} s")
     grids = {int(st.nodes or settings.nodes) for st in settings.stages}
     load_ipopt_plugin()
     with retained_heap(), single_blas_thread():  # as solve_stride runs them

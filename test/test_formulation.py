@@ -33,6 +33,15 @@ def small_problem():
     return build_stride_problem(human, plan, plan_reference(ref, plan, settings), ref.tracked, settings)
 
 
+def _lifted(group, q, v, a, p, wrench):
+    """The dynamic node's w for a state and ground wrench: the wrench, then the strength torques the state and
+    wrench need (their strength_torque rows at 0), as NLP.lift sets them."""
+    w = np.concatenate([np.asarray(wrench, dtype=float), np.zeros(group.n_lift - 6)])
+    g, _ = group.function(q, v, a, p, w)
+    w[6:] = np.array(g).ravel()[group.rows.slice("strength_torque")]
+    return w
+
+
 def _cop(w):
     return np.array([-w[4] / w[2], w[3] / w[2]])
 
@@ -502,7 +511,7 @@ def test_double_support_cop_rows_keep_each_foot_centre_of_pressure_on_its_own_fo
     def rows_at(zmp):
         f = np.array([0.0, 0.0, bw])
         W = np.concatenate([f, np.cross([zmp[0], zmp[1], 0.0], f)])
-        g, _ = dyn.function(z, z, z, p, W / bw)
+        g, _ = dyn.function(z, z, z, p, _lifted(dyn, z, z, z, p, W / bw))
         return np.array(g).ravel()[sl]
 
     # Between the feet the two centres of pressure are offset across the line joining the foot centres; past a
@@ -519,6 +528,55 @@ def test_double_support_cop_rows_keep_each_foot_centre_of_pressure_on_its_own_fo
     reach = (half_w + 0.02) / abs(n @ e_perp)
     assert min(rows_at(mid + reach * n)[2:]) < 0.0 and min(rows_at(mid - reach * n)[2:]) < 0.0
     assert np.all(rows_at(mid + 0.5 * half_w * n) > 0.0)
+
+
+def test_the_strength_rows_read_a_lifted_torque_and_their_own_dof(small_problem):
+    """The strength DOFs' torques are lifted variables (w after the ground wrench, in units of the URDF effort),
+    tied to the motion's by the strength_torque rows: at the lifted w they equal the torques the motion and its
+    ground wrench need, and the strength and effort_cap rows see only that torque and their own DOF's (q, q').
+    A stage that leaves the strength rows unbounded drops the defining rows too and holds the torques fixed."""
+    from jog_prediction.model.limits import load_strength_model, load_torque_limits
+
+    prob = small_problem
+    dyn = prob.groups[0]
+    mass = prob.human.subject.mass_kg
+    torque, strength = load_torque_limits(mass), load_strength_model(mass)
+    idx = list(strength.dof_indices)
+    effort = np.maximum(np.abs(torque.lower[idx]), np.abs(torque.upper[idx]))
+    assert dyn.n_lift == 6 + len(idx)
+    rng = np.random.default_rng(8)
+    q = prob.x0.reshape(NDOF, -1)[:, 0] + rng.normal(scale=0.1, size=NDOF)
+    v, a = rng.normal(scale=2.0, size=NDOF), rng.normal(scale=10.0, size=NDOF)
+    p = dyn.params[:, 0]
+    tau, _, _, W = (np.array(x).ravel() for x in prob.sample_function(q, v, a, p))
+    w = _lifted(dyn, q, v, a, p, W / prob.human.body_weight_n)
+    np.testing.assert_allclose(w[6:] * effort, tau[idx], rtol=1e-9, atol=1e-9)
+    g = np.array(dyn.function(q, v, a, p, w)[0]).ravel()
+    assert np.max(np.abs(g[dyn.rows.slice("strength_torque")])) < 1e-12
+    # the Jacobian pattern: row -> (DOF columns of q, q', q'' ; lifted columns)
+    qs, vs, as_, ps, ws = (ca.SX.sym(n, k) for n, k in (("q", NDOF), ("v", NDOF), ("a", NDOF), ("p", p.size),
+                                                         ("w", dyn.n_lift)))
+    gs = dyn.function(qs, vs, as_, ps, ws)[0]
+    J = np.array(ca.DM(ca.jacobian(gs, ca.vertcat(qs, vs, as_, ws)).sparsity(), 1.0).full()) != 0.0
+    for name, reads_dof in (("strength_upper", True), ("strength_lower", True), ("effort_cap", False)):
+        sl = dyn.rows.slice(name)
+        for r, row in enumerate(J[sl]):
+            k = r % len(idx)
+            dof_cols = np.flatnonzero(row[:3 * NDOF]) % NDOF
+            assert set(dof_cols) <= {idx[k]} and (len(dof_cols) > 0) == reads_dof, (name, r)
+            assert np.array_equal(np.flatnonzero(row[3 * NDOF:]), [6 + k]), (name, r)
+    # the ground stage bounds no strength row: no defining rows, the lifted torques held where they are
+    ground = next(st for st in prob.settings.stages if st.name == "ground").constraints
+    rows = StrideNLP.bounded_rows(prob, ground)
+    nlp = StrideNLP(prob, rows=rows)
+    gr = nlp.groups[0]
+    assert np.array_equal(gr.lift_free, np.arange(dyn.n_lift) < 6)
+    x = nlp.lift(prob.x0)
+    lbx, ubx = nlp.variable_bounds(prob.lbx, prob.ubx, x)
+    held = prob.lifted_columns(0)[:, 6:]
+    assert np.array_equal(lbx[held], x[held]) and np.array_equal(ubx[held], x[held])
+    assert np.all(np.isinf(lbx[prob.ground_wrench_columns()]))
+    assert np.all(StrideNLP(prob, rows=StrideNLP.bounded_rows(prob, "all")).groups[0].lift_free)
 
 
 def test_strength_rows_never_allow_more_than_the_urdf_effort(small_problem):
@@ -557,7 +615,7 @@ def test_strength_rows_never_allow_more_than_the_urdf_effort(small_problem):
                     prob.lbx.reshape(NDOF, -1)[:, 0], prob.ubx.reshape(NDOF, -1)[:, 0])
         v = rng.normal(scale=8.0, size=NDOF)
         a = rng.normal(scale=20.0, size=NDOF)
-        g, tau_n = dyn.function(q, v, a, p, np.zeros(6))
+        g, tau_n = dyn.function(q, v, a, p, _lifted(dyn, q, v, a, p, np.zeros(6)))
         g, tau_n = np.array(g).ravel(), np.array(tau_n).ravel()
         tau_s = np.array([tau_n[act.index(i)] for i in idx]) * torque.abs_max
         up, down = np.split(g[cap], 2)
@@ -588,8 +646,8 @@ def test_a_stronger_subjects_torque_rows_and_effort_normalisation_use_its_streng
     q = prob.x0.reshape(NDOF, -1)[:, 0] + rng.normal(scale=0.1, size=NDOF)
     v, a = rng.normal(scale=2.0, size=NDOF), rng.normal(scale=10.0, size=NDOF)
     p, w = dyn.params[:, 0], np.array([10.0, -5.0, 800.0, 3.0, -4.0, 1.0])
-    g1, t1 = (np.array(x).ravel() for x in dyn.function(q, v, a, p, w))
-    g2, t2 = (np.array(x).ravel() for x in dyn2.function(q, v, a, p, w))
+    g1, t1 = (np.array(x).ravel() for x in dyn.function(q, v, a, p, _lifted(dyn, q, v, a, p, w)))
+    g2, t2 = (np.array(x).ravel() for x in dyn2.function(q, v, a, p, _lifted(dyn2, q, v, a, p, w)))
     assert np.abs(t1).max() > 0.01
     np.testing.assert_allclose(t2, t1, rtol=1e-9, atol=1e-12)
     # the same torque, measured against limits twice as wide: (2 tau - (U + L)) / (U - L)
@@ -690,7 +748,7 @@ def test_walking_stance_load_shape_rows_hold_each_foots_own_vertical_force_in_bo
     assert all(p[2] - p[0] > 1 for p in spans)
     A, lb, ub = linear_rows(prob, "all")
     sl = slice(A.shape[0] - len(pairs), A.shape[0])
-    wcol = prob.lifted_columns(0)
+    wcol = prob.ground_wrench_columns()
     x = rng.normal(size=prob.n_lifted_variables)
     for r, (a, ca_, b, cb, sign, least) in enumerate(pairs):
         assert A[sl.start + r] @ x == pytest.approx(sign * (cb @ x[wcol[b]] - ca_ @ x[wcol[a]]))

@@ -121,6 +121,12 @@ KINEMATIC_BLOCKS = ("contact_height", "contact_velocity", "contact_position", "c
 CONTACT_ORDER_PAIRS = tuple((f + a, f + b) for f in (0, 3) for a, b in ((0, 1), (0, 2), (1, 2)))
 # Rows linear in x across nodes (after the node rows): the continuity rows are always bounded, these by name.
 LINEAR_BLOCKS = ("vertical_load_shape", "fore_aft_shape", "stance_load_shape")
+# The dynamic group's lifted variables w, in order, each block of them defined by the node rows of the same name
+# (row = its value / scale - w, bounded to 0): the ground wrench (6, in body weights), then the strength DOFs'
+# torques (in units of their URDF effort)
+LIFT_BLOCKS = ("ground_wrench", "strength_torque")
+# the rows that read each lifted block: where a stage bounds any of them, it bounds the block's defining rows
+_LIFT_READERS = {"strength_torque": ("strength_upper", "strength_lower", "effort_cap")}
 
 
 @dataclass(frozen=True, eq=False)
@@ -143,8 +149,22 @@ class NodeGroup:
 
     @property
     def n_lift(self) -> int:
-        """Variables of the group's own per node (the dynamic group's ground wrench w: 6; kinematic: 0)."""
+        """Variables of the group's own per node (the dynamic group's w: the ground wrench's 6, then the strength
+        DOFs' torques; kinematic: 0)."""
         return int(self.function.size1_in(4))
+
+    def lift_layout(self) -> tuple[tuple[str, slice, slice], ...]:
+        """(block, its rows in the node's g, its entries in the node's w) of each lifted block (LIFT_BLOCKS)."""
+        if not self.n_lift:
+            return ()
+        out, start = [], 0
+        for name in LIFT_BLOCKS:
+            rows = self.rows.slice(name)
+            n = rows.stop - rows.start
+            out.append((name, rows, slice(start, start + n)))
+            start += n
+        assert start == self.n_lift, "the lifted variables are the LIFT_BLOCKS' rows, in order"
+        return tuple(out)
 
     def bounds(self, blocks: Sequence[str] | None) -> tuple[np.ndarray, np.ndarray]:
         """Bounds with only ``blocks`` enforced (None: all)."""
@@ -235,6 +255,10 @@ class StrideProblem:
         g = self.groups[group]
         return start + np.arange(g.times.size * g.n_lift).reshape(g.times.size, g.n_lift)
 
+    def ground_wrench_columns(self) -> np.ndarray:
+        """(dynamic nodes, 6) columns of the lifted ground wrench w = (force, moment) in BW in the NLP's x."""
+        return self.lifted_columns(0)[:, :6]
+
     def chosen_blocks(self, constraints: str) -> tuple[str, ...] | None:
         """The block names a stage's ``constraints`` bound ("all": None)."""
         if constraints == "all":
@@ -246,9 +270,12 @@ class StrideProblem:
         if unknown:
             raise ValueError(f"stage constraints: unknown blocks {sorted(unknown)}; known: {self.block_names()}")
         # w only means the motion's ground wrench where its defining rows hold
-        dyn = ({b for b, _ in self.groups[0].rows.blocks} | set(LINEAR_BLOCKS)) - {"ground_wrench"}
+        dyn = ({b for b, _ in self.groups[0].rows.blocks} | set(LINEAR_BLOCKS)) - set(LIFT_BLOCKS)
         if dyn & set(chosen):
             chosen = tuple(chosen) + ("ground_wrench",)
+        for block, readers in _LIFT_READERS.items():
+            if set(readers) & set(chosen) and block not in chosen:
+                chosen = tuple(chosen) + (block,)
         return chosen
 
     def stage_bounds(self, constraints: str, torque_limit_scale: float = 1.0) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -360,8 +387,16 @@ def _node_functions(human: HumanModel, sym: SymbolicModel, torque: TorqueLimits,
     # ground_wrench rows; everything downstream sees w. Written through W(q, q', q'') directly, every torque
     # row of both legs depended on all 55 DOFs (the stance foot carries the whole body), and those dense rows
     # were most of the KKT factorisation's work.
-    w = ca.SX.sym("w", 6)
-    W = bw * w
+    act = torque.actuated_indices
+    strength_idx = list(strength.dof_indices)
+    # The strength DOFs' torques are lifted too (w's entries after the wrench, each in units of its DOF's URDF
+    # effort), tied to the motion's by the strength_torque rows: their strength and effort_cap rows then see one
+    # lifted torque and their own DOF's (q, q') instead of the joint's whole chain. Four dense rows per strength
+    # DOF became one (the KKT factorisation's work goes with the rows' squared widths).
+    lo, hi = torque.lower, torque.upper
+    effort = np.array([max(abs(lo[i]), abs(hi[i])) for i in strength_idx])
+    w = ca.SX.sym("w", 6 + len(strength_idx))
+    W = bw * w[:6]
     WL, WR = split_ground_wrench(W, p, settings.double_support_fz_regularisation_bw * bw)
     fext = {}
     for side, Wf in (("left", WL), ("right", WR)):
@@ -369,13 +404,12 @@ def _node_functions(human: HumanModel, sym: SymbolicModel, torque: TorqueLimits,
         fext[jid] = sym.world_to_local_wrench(kin.oR[jid], kin.op[jid], Wf)
     tau = tau0 + sym.external_wrench_torques(kin, fext)
 
-    act = torque.actuated_indices
-    strength_idx = list(strength.dof_indices)
     static_idx = [int(i) for i in act if int(i) not in strength_idx]
-    lo, hi = torque.lower, torque.upper
     static_rows = ca.vertcat(*[(2 * tau[i] - (hi[i] + lo[i])) / (hi[i] - lo[i]) for i in static_idx])
     s_lo, s_hi = strength.bounds(q, v)
-    tau_s = ca.vertcat(*[tau[i] for i in strength_idx])
+    tau_motion = ca.vertcat(*[tau[i] for i in strength_idx])
+    strength_torque_rows = tau_motion / ca.DM(effort) - w[6:]  # = 0
+    tau_s = ca.DM(effort) * w[6:]
     peak_hi = ca.DM(strength.positive.tau_peak)
     peak_lo = ca.DM(strength.negative.tau_peak)
     strength_upper = (tau_s - s_hi) / peak_hi  # <= 0
@@ -391,8 +425,8 @@ def _node_functions(human: HumanModel, sym: SymbolicModel, torque: TorqueLimits,
     # there; with this margin 74 at 2 m/s, to a 2 % worse solution (docs/formulation.md, "Speed (session 17)").
     cap_idx = strength_idx if settings.strength_effort_cap else []
     if cap_idx:
-        effort = ca.DM([max(abs(lo[i]), abs(hi[i])) for i in strength_idx])
-        effort_rows = ca.vertcat((tau_s - effort) / peak_hi, (-effort - tau_s) / peak_lo)  # <= 0
+        effort_dm = ca.DM(effort)
+        effort_rows = ca.vertcat((tau_s - effort_dm) / peak_hi, (-effort_dm - tau_s) / peak_lo)  # <= 0
     else:
         effort_rows = ca.SX(0, 1)
     fx, fy, fz = W[0], W[1], W[2]
@@ -412,6 +446,7 @@ def _node_functions(human: HumanModel, sym: SymbolicModel, torque: TorqueLimits,
     ds_rows = ca.vertcat(off_e - ds_lo, ds_hi - off_e, ds_half_w - off_perp, ds_half_w + off_perp)
     dyn_rows = NodeRows((
         ("ground_wrench", 6),
+        ("strength_torque", len(strength_idx)),
         ("torque_static", len(static_idx)),
         ("strength_upper", len(strength_idx)),
         ("strength_lower", len(strength_idx)),
@@ -422,8 +457,8 @@ def _node_functions(human: HumanModel, sym: SymbolicModel, torque: TorqueLimits,
         ("double_support_cop", 4),
         ("flight_wrench", 6),
     ))
-    g = ca.vertcat(W_needed / bw - w, static_rows, strength_upper, strength_lower, effort_rows, fz / bw,
-                   friction / bw, zmp_rows, ds_rows, w)
+    g = ca.vertcat(W_needed / bw - w[:6], strength_torque_rows, static_rows, strength_upper, strength_lower, effort_rows, fz / bw,
+                   friction / bw, zmp_rows, ds_rows, w[:6])
     assert g.shape[0] == dyn_rows.size
     tau_n = ca.vertcat(*[tau[int(i)] for i in act]) / torque.effort_normaliser
     dyn_fn = ca.Function("stride_node", [q, v, a, p, w], [g, tau_n], ["q", "v", "a", "p", "w"], ["g", "tau_n"])
@@ -459,7 +494,8 @@ def _node_functions(human: HumanModel, sym: SymbolicModel, torque: TorqueLimits,
     # the published sample: the wrench the motion needs (at the nodes the ground_wrench rows make w equal it)
     sample_fn = ca.Function("stride_sample", [q, v, a, p, w], [tau, WL, WR, W], ["q", "v", "a", "p", "w"],
                             ["tau", "W_left", "W_right", "W"])
-    sample_fn = ca.Function("stride_sample", [q, v, a, p], sample_fn(q, v, a, p, W_needed / bw),
+    sample_fn = ca.Function("stride_sample", [q, v, a, p],
+                            sample_fn(q, v, a, p, ca.vertcat(W_needed / bw, ca.SX.zeros(len(strength_idx)))),
                             ["q", "v", "a", "p"], ["tau", "W_left", "W_right", "W"])
     return dyn_rows, dyn_fn, kin_rows, kin_fn, sample_fn
 
@@ -468,7 +504,8 @@ def _dynamic_bounds(rows: NodeRows, plan: GaitPlan, t: float,
                     settings: FormulationSettings) -> tuple[np.ndarray, np.ndarray]:
     lb = np.full(rows.size, -np.inf)
     ub = np.full(rows.size, np.inf)
-    lb[rows.slice("ground_wrench")], ub[rows.slice("ground_wrench")] = 0.0, 0.0
+    for name in LIFT_BLOCKS:
+        lb[rows.slice(name)], ub[rows.slice(name)] = 0.0, 0.0
     m = settings.torque_margin  # the rows hold at the nodes; the margin keeps the limits between them
     lb[rows.slice("torque_static")], ub[rows.slice("torque_static")] = -1.0 + m, 1.0 - m
     ub[rows.slice("strength_upper")] = -m
@@ -998,7 +1035,7 @@ def linear_rows(problem: StrideProblem, constraints: str = "all") -> tuple[np.nd
     nc, ns, nf = Gc.shape[0], len(pairs), len(fore)
     A = np.zeros((nc + ns + nf + len(stance), problem.n_lifted_variables))
     A[:nc, :problem.n_variables] = Gc
-    wcol = problem.lifted_columns(0)  # w = (force, moment) in BW
+    wcol = problem.ground_wrench_columns()  # w = (force, moment) in BW
     for r, (a, b, sign) in enumerate(pairs):
         A[nc + r, wcol[b, 2]], A[nc + r, wcol[a, 2]] = sign, -sign
     for r, (k, yaw, sign) in enumerate(fore):

@@ -1,7 +1,7 @@
 """The stride NLP for IPOPT with derivatives assembled by the chain rule through the spline basis.
 
 Every node constraint g_k depends on the control points only through z_k = (q, q', q'') at the node, which is
-a constant linear map of them: z_k = M_k x, and (dynamic nodes) on the node's own lifted ground wrench w_k.
+a constant linear map of them: z_k = M_k x, and (dynamic nodes) on the node's own lifted variables w_k.
 So dg_k/dx = J_k(z_k, w_k) [M_k, I] and the Hessian of the Lagrangian is assembled from the node Hessians
 H_k the same way, with J_k and H_k the derivatives of ONE small SX function, evaluated for all nodes in one
 mapped call on both cores. This is what design/solver-notes.md measured as the fastest exact-Hessian variant
@@ -11,7 +11,11 @@ basis functions at any time, so each node touches 4 of the control points of eac
 
 Why w is a variable: the wrench the motion needs depends on all 55 DOFs, and through the stance foot's
 wrench so did every torque row of both legs. With w, only its six defining rows are that dense; a torque row
-sees its joint's chain and w. The factorisation's work goes with the sum of the rows' squared widths.
+sees its joint's chain and w. The factorisation's work goes with the sum of the rows' squared widths. For the
+same reason w also holds the strength DOFs' torques (session 18): each had four rows as wide as its joint's
+chain (strength upper and lower, the effort cap's two); now one (its definition), and the four read the lifted
+torque and the DOF's own (q, q'). The lifted torques enter every row linearly, so the node Hessians leave them
+out.
 
 The objective is w1 f1 + w2 f2 + w3 f3: f1 (tracking) is quadratic in x with a constant Hessian; f2 (effort) is a
 sum of node terms handled like the constraints; f3 (the left step's position symmetry, eq. 3.4; none for a
@@ -107,8 +111,7 @@ class _NodeFunctions:
         # against 252 k for the rows' alone (CasADi picks its AD sweeps for the joint pattern)
         jac_all = ca.jacobian(ca.vertcat(g, tau_n), zw)
         jac, jt = jac_all[:R, :], jac_all[R:, :]
-        jac_out = [jac, 2.0 * ca.mtimes(jt.T, tau_n)]  # the effort's gradient
-        nzw = NZ + nw
+        jac_out = [jac, ca.densify(2.0 * ca.mtimes(jt.T, tau_n))]  # the effort's gradient
         # The effort's Gauss-Newton curvature 2 sig J'J (the torques' own second derivatives left out: positive
         # semi-definite; config/solver.yaml, effort_hessian; the constraints' curvature stays exact). For a
         # group with lifted variables it is formed in hess_lag from the torque Jacobian J with numpy's batched
@@ -119,7 +122,6 @@ class _NodeFunctions:
             jac_out.append(jt)
             self.n_tau = int(tau_n.numel())
             jr, jc = (np.asarray(v) for v in jt.sparsity().get_triplet())
-            self.jt_flat = jc * self.n_tau + jr  # positions in J' (nzw, n_tau), row-major
             hess = ca.hessian(ca.dot(lam, g), zw)[0]
         elif gauss_newton_effort:
             hess = ca.hessian(ca.dot(lam, g), zw)[0] + 2.0 * sig * ca.mtimes(jt.T, jt)
@@ -131,13 +133,21 @@ class _NodeFunctions:
                           ca.Function(f"{name}_jac", ins, jac_out),
                           ca.Function(f"{name}_hess", ins + [lam, sig], [hess]))
         self.jac_sp_node = jac.sparsity()
-        # A group with lifted variables is assembled from dense node Hessians (see hess_lag): the SX function's
-        # nonzeros are placed into them (column-major; symmetric, so either order).
+        # A group with lifted variables is assembled from dense node Hessians (see hess_lag) over z and the
+        # leading lifted entries that have second derivatives (the ground wrench: the lifted torques enter every
+        # row linearly and the effort not at all): the SX function's nonzeros are placed into them (column-major;
+        # symmetric, so either order).
         self.hess_dense = bool(nw)
+        self.nw_curved = 0
         if self.hess_dense:
             hr_, hc_ = (np.asarray(v) for v in hess.sparsity().get_triplet())
-            self.hess_flat = hc_ * nzw + hr_
-            self.hess_sp_node = ca.Sparsity.dense(nzw, nzw)
+            used = np.concatenate([hc_, jc]) if self.numeric_gauss_newton else hc_
+            self.nw_curved = nwc = max(int(used.max()) + 1 - NZ, 0) if used.size else 0
+            m = NZ + nwc
+            self.hess_flat = hc_ * m + hr_
+            self.hess_sp_node = ca.Sparsity.dense(m, m)
+            if self.numeric_gauss_newton:
+                self.jt_flat = jc * self.n_tau + jr  # positions in J' (m, n_tau), row-major
         else:
             self.hess_sp_node = hess.sparsity()
 
@@ -165,7 +175,8 @@ class _Group:
     """One node group's mapped SX functions and the index maps that place its derivatives in the NLP's.
 
     A node's inputs are z = (q, q', q'') (a linear map of the control points) and, for the dynamic group, its
-    own lifted variables w (the ground wrench, 6 per node, columns ``col_offset + 6 k ...`` of x).
+    own lifted variables w (the ground wrench and the strength DOFs' torques, ``nw`` per node, columns
+    ``col_offset + nw k ...`` of x).
     """
 
     def __init__(self, group, basis, n: int, row_offset: int, col_offset: int, threads: int,
@@ -193,12 +204,12 @@ class _Group:
         built = _node_functions_of(group, gauss_newton_effort)
         self.R = R = built.R
         self.numeric_gauss_newton, self.n_tau, self.jt_flat = built.numeric_gauss_newton, built.n_tau, built.jt_flat
-        self.hess_dense, self.hess_flat = built.hess_dense, built.hess_flat
+        self.hess_dense, self.hess_flat, self.nw_curved = built.hess_dense, built.hess_flat, built.nw_curved
         self.jac_sp_node, self.hess_sp_node = built.jac_sp_node, built.hess_sp_node
         self.node_functions = built.functions
         self.f_val, self.f_jac, self.f_hess = (f.map(N, "thread", threads) for f in self.node_functions)
         self.row_offset = row_offset
-        self.lift_rows = group.rows.slice("ground_wrench") if nw else None
+        self.lift_layout = group.lift_layout()
 
         # structural pattern: rows of node k see the DOF columns of the node Jacobian (any of q, q', q'')
         jac_dense = np.array(ca.DM(self.jac_sp_node, 1.0).full()) != 0.0  # (R, 165 + nw)
@@ -237,8 +248,9 @@ class _Group:
 class StrideNLP:
     """f, g and their derivatives for one StrideProblem.
 
-    Variables x = (control points, each DOF's contiguous: n_ctrl x 55; then the dynamic nodes' ground
-    wrenches w, 6 per node, in body weights). ``lift`` makes the second part from the first.
+    Variables x = (control points, each DOF's contiguous: n_ctrl x 55; then the dynamic nodes' lifted w: the
+    ground wrench in body weights, then the strength DOFs' torques in units of their effort, formulation/stride.py
+    LIFT_BLOCKS). ``lift`` makes the second part from the first.
 
     ``rows`` (indices into the full constraint vector: every group's node rows, then the continuity rows)
     selects the rows IPOPT sees. A stage passes the rows it bounds: a row with no bounds constrains nothing,
@@ -319,9 +331,11 @@ class StrideNLP:
         self._jsel = np.asarray(jsel, dtype=np.int64)
         for gr in self.groups:  # a group none of whose rows are selected needs no Jacobian
             gr.any_kept = bool(np.any((kept >= gr.row_offset) & (kept < gr.row_offset + gr.R * gr.N)))
-            # without its defining rows a lifted w means nothing: the solver holds it fixed
-            gr.lift_kept = gr.nw == 0 or bool(np.all(np.isin(
-                gr.row_offset + np.arange(gr.N)[:, None] * gr.R + np.arange(gr.R)[gr.lift_rows][None, :], kept)))
+            # without its defining rows a lifted block means nothing: the solver holds it fixed
+            gr.lift_free = np.ones(gr.nw, dtype=bool)
+            for _, rows_k, cols_k in gr.lift_layout:
+                gr.lift_free[cols_k] = bool(np.all(np.isin(
+                    gr.row_offset + np.arange(gr.N)[:, None] * gr.R + np.arange(gr.R)[rows_k][None, :], kept)))
 
         # Hessian sparsity (upper triangle): coupled DOF pairs at control points sharing a node support,
         # the tracking blocks (dense within each DOF), and each lifted node's (control points, w) and (w, w)
@@ -340,12 +354,14 @@ class StrideNLP:
         for gr in self.groups:
             if not gr.nw:
                 continue
+            # only the lifted entries with second derivatives (the ground wrench) have Hessian entries
+            nwc = gr.nw_curved
             cp = (np.arange(NDOF)[None, :, None] * n + gr.first[:, None, None] + np.arange(4)[None, None, :])
-            wc = gr.col_offset + np.arange(gr.N)[:, None] * gr.nw + np.arange(gr.nw)[None, :]  # (N, nw)
-            gr.zw_rows = np.broadcast_to(cp[:, :, :, None], (gr.N, NDOF, 4, gr.nw))
-            gr.zw_cols = np.broadcast_to(wc[:, None, None, :], (gr.N, NDOF, 4, gr.nw))
+            wc = gr.col_offset + np.arange(gr.N)[:, None] * gr.nw + np.arange(nwc)[None, :]  # (N, nwc)
+            gr.zw_rows = np.broadcast_to(cp[:, :, :, None], (gr.N, NDOF, 4, nwc))
+            gr.zw_cols = np.broadcast_to(wc[:, None, None, :], (gr.N, NDOF, 4, nwc))
             Hfull[gr.zw_rows.reshape(-1), gr.zw_cols.reshape(-1)] = True
-            a, b = np.triu_indices(gr.nw)
+            a, b = np.triu_indices(nwc)
             gr.ww_ab = (a, b)
             gr.ww_rows, gr.ww_cols = wc[:, a], wc[:, b]
             Hfull[gr.ww_rows.reshape(-1), gr.ww_cols.reshape(-1)] = True
@@ -405,14 +421,19 @@ class StrideNLP:
 
     def lift(self, x_ctrl: np.ndarray) -> np.ndarray:
         """The full variable vector for control points ``x_ctrl``: each lifted w set to what the motion needs
-        (so the ground_wrench rows hold exactly)."""
+        (so the ground_wrench and strength_torque rows hold exactly)."""
         x = np.concatenate([np.asarray(x_ctrl, dtype=float).ravel()[:self.n_ctrl_vars],
                             np.zeros(self.nx - self.n_ctrl_vars)])
         for gr in self.groups:
-            if gr.nw:
-                G, _ = self._call(gr.f_val, *gr.inputs(self.node_states(x, gr), x))
-                W = G.reshape(gr.N, gr.R)[:, gr.lift_rows]  # rows W(z)/bw - w at w = 0
-                x[gr.col_offset:gr.col_offset + gr.N * gr.nw] = W.reshape(-1)
+            if not gr.nw:
+                continue
+            Z = self.node_states(x, gr)
+            wk = x[gr.col_offset:gr.col_offset + gr.N * gr.nw].reshape(gr.N, gr.nw)  # a view into x
+            # block by block: a defining row is value / scale - w with its block's w at 0, and the value may
+            # read the blocks before it (the torques read the ground wrench)
+            for _, rows_k, cols_k in gr.lift_layout:
+                G, _ = self._call(gr.f_val, *gr.inputs(Z, x))
+                wk[:, cols_k] = G.reshape(gr.N, gr.R)[:, rows_k]
         return x
 
     def variable_bounds(self, lbx_ctrl: np.ndarray, ubx_ctrl: np.ndarray, x: np.ndarray):
@@ -421,9 +442,9 @@ class StrideNLP:
         lb = np.concatenate([lbx_ctrl, np.full(self.nx - self.n_ctrl_vars, -np.inf)])
         ub = np.concatenate([ubx_ctrl, np.full(self.nx - self.n_ctrl_vars, np.inf)])
         for gr in self.groups:
-            if gr.nw and not gr.lift_kept:
-                sl = slice(gr.col_offset, gr.col_offset + gr.N * gr.nw)
-                lb[sl] = ub[sl] = x[sl]
+            if gr.nw and not np.all(gr.lift_free):
+                cols = gr.col_offset + (np.arange(gr.N)[:, None] * gr.nw + np.flatnonzero(~gr.lift_free)[None, :])
+                lb[cols] = ub[cols] = x[cols]
         return lb, ub
 
     def _call(self, f: ca.Function, *args: np.ndarray) -> list[np.ndarray]:
@@ -558,7 +579,7 @@ class StrideNLP:
             (H,) = self._call(gr.f_hess, *gr.inputs(self.node_states(x, gr), x), lam.reshape(gr.N, gr.R).T,
                               sig[None, :])
             if gr.hess_dense:
-                m = NZ + gr.nw
+                m = NZ + gr.nw_curved
                 Hn = np.zeros((gr.N, m * m))
                 Hn[:, gr.hess_flat] = H.reshape(gr.N, -1)
                 Hn = Hn.reshape(gr.N, m, m)  # column-major per node, symmetric
@@ -575,8 +596,8 @@ class StrideNLP:
                 span_sums = np.add.reduceat(blk[gr.span_order], gr.span_starts, axis=0)
                 for f0, b in zip(gr.span_first, span_sums):
                     Hx[:, f0:f0 + 4, :, f0:f0 + 4] += b
-                if gr.nw:
-                    Hzw = Hn[:, :NZ, NZ:].reshape(gr.N, 3, NDOF, gr.nw)
+                if gr.nw_curved:
+                    Hzw = Hn[:, :NZ, NZ:].reshape(gr.N, 3, NDOF, gr.nw_curved)
                     zw = np.einsum("kdiw,dkj->kijw", Hzw, gr.Bsup, optimize=True)  # (N, 55, 4, nw)
                     nz += np.bincount(gr.zw_target.reshape(-1), weights=zw.reshape(-1), minlength=nz.size)
                     a, b = gr.ww_ab

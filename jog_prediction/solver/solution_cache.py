@@ -37,7 +37,7 @@ FORMAT = 2  # bump when the stored arrays change meaning
 
 @dataclass(frozen=True)
 class WarmStart:
-    """A final stage's primal-dual point: x (control points, then the lifted ground wrenches), the bound
+    """A final stage's primal-dual point: x (control points, then the lifted node variables), the bound
     multipliers and the multipliers of the full constraint vector (rows the stage did not bound: 0)."""
 
     x: np.ndarray
