@@ -197,6 +197,10 @@ class _Group:
         # the nodes grouped by their first control point (the knot span): node blocks are summed per span
         self.span_order = np.argsort(first, kind="stable")
         self.span_first, self.span_starts = np.unique(first[self.span_order], return_index=True)
+        self.span_nodes = np.split(self.span_order, self.span_starts[1:])  # the node indices of each span
+        # per span, its nodes' basis values as the (node, derivative) x control point matrix of hess_lag's product
+        self.span_basis = [np.ascontiguousarray(B[:, ks][:, :, first[ks[0]]:first[ks[0]] + 4].transpose(1, 0, 2)
+                                                .reshape(3 * ks.size, 4)) for ks in self.span_nodes]
         self.Bsup = np.stack([B[:, k, first[k]:first[k] + 4] for k in range(N)], axis=1)  # (3, N, 4)
 
         self.nw = nw = group.n_lift
@@ -589,13 +593,18 @@ class StrideNLP:
                     JtT[:, gr.jt_flat] = jt.reshape(gr.N, -1)
                     JtT = JtT.reshape(gr.N, m, gr.n_tau)
                     Hn += np.matmul(JtT * (2.0 * sig)[:, None, None], JtT.transpose(0, 2, 1))
-                Hd = Hn[:, :NZ, :NZ].reshape(gr.N, 3, NDOF, 3, NDOF)
-                blk = np.einsum("kdieb,dkj,ekl->kijbl", Hd, gr.Bsup, gr.Bsup, optimize=True)
+                # sum over a span's nodes k of M_k' H_k M_k, two matrix products per span (the nodes of a span
+                # share their 4 control points): T[k, j, (i, e, b)] = sum_d B[d, k, j] H[k, d, i, e, b], then
+                # sum over (k, e) of T[k, j, i, e, b] B[e, k, l]. An einsum per node, then reduceat, took ~3x as long.
+                Hd = Hn[:, :NZ, :NZ].reshape(gr.N, 3, NZ * NZ // 3)
                 if Hx is None:
                     Hx = np.zeros((NDOF, self.n, NDOF, self.n))
-                span_sums = np.add.reduceat(blk[gr.span_order], gr.span_starts, axis=0)
-                for f0, b in zip(gr.span_first, span_sums):
-                    Hx[:, f0:f0 + 4, :, f0:f0 + 4] += b
+                for f0, ks, Bs in zip(gr.span_first, gr.span_nodes, gr.span_basis):
+                    ns = ks.size
+                    T = np.matmul(Bs.reshape(ns, 3, 4).transpose(0, 2, 1), Hd[ks])  # (ns, 4 j, 55 i * 3 e * 55 b)
+                    T = T.reshape(ns, 4, NDOF, 3, NDOF).transpose(1, 2, 4, 0, 3).reshape(4 * NDOF * NDOF, 3 * ns)
+                    blk = (T @ Bs).reshape(4, NDOF, NDOF, 4)  # (j, i, b, l)
+                    Hx[:, f0:f0 + 4, :, f0:f0 + 4] += blk.transpose(1, 0, 2, 3)
                 if gr.nw_curved:
                     Hzw = Hn[:, :NZ, NZ:].reshape(gr.N, 3, NDOF, gr.nw_curved)
                     zw = np.einsum("kdiw,dkj->kijw", Hzw, gr.Bsup, optimize=True)  # (N, 55, 4, nw)
