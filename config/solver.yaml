@@ -158,6 +158,13 @@ formulation:
   # iterations, 1e-3 63 and 69 (session 14: docs/formulation.md "Speed (session 14)"; bench/replan.py times it).
   cached_start_mu_init: 1.0e-5
   cached_start_near_violation: 0.25
+  # The rows hold at the nodes; the audit checks every 5 ms sample. Where a converged stride's audit finds a limit
+  # exceeded between the nodes, the last stage is solved again from that solution with a dynamic node added at
+  # each failing check's worst sample, at most this many times (pipeline.predict). The 2.2 m/s stride's right
+  # ankle eversion peaked at 40.5 N*m (effort 40) 4 ms before a node, between nodes at 29.4 and 38.0 N*m; with a
+  # node there the last stage took 56 iterations from that solution to one that passes, the objective unchanged
+  # to 0.1 % (session 18, docs/formulation.md).
+  between_node_refinements: 2
 
 stages:
   # thesis sec. 4.1.4: stage 1 tracking only (w1 = 1) gives a kinematic solution; stage 2 starts from it

@@ -28,7 +28,8 @@ from .model.builder import HumanModel, Loads, Subject, build_human_model
 from .model.joints import DOF_NAMES
 from .motion import Motion, SolveSummary
 from .reference import load_reference_stride
-from .solver.ipopt import ProgressFn, StrideSolution, join_steps, load_ipopt_plugin, sample_motion, solve_stride
+from .solver.ipopt import (ProgressFn, Refinement, StrideSolution, join_steps, load_ipopt_plugin, sample_motion,
+                           solve_stride)
 from .solver.nlp import prepare_derivatives
 from .solver.solution_cache import SolutionCache
 
@@ -155,12 +156,38 @@ def predict(task: JogTask, progress: ProgressFn | None = None, sample_rate_hz: f
                 return Prediction(task=task, summary=summary, plan=plan)
             motion = sample_motion(problem, solution.x, summary, task.id, rate_hz=sample_rate_hz)
             report = audit_motion(motion, periodicity="stride")
+    added: list[float] = []
+    for _ in range(problem.settings.between_node_refinements):
+        # The rows hold at the nodes; a limit the audit finds exceeded between them gets a node there
+        # (config/solver.yaml, between_node_refinements): the last stage again, from this solution.
+        left = task.solver.max_time_s - (time.perf_counter() - started)
+        where = sorted({round(float(c.where), 4) for c in report.checks if not c.passed and np.isfinite(c.where)})
+        new = [t for t in where if all(abs(t - a) > 1e-4 for a in added)]
+        if report.passed or left <= 0.0 or not new:
+            break
+        before, added = tuple(added), sorted(added + new)
+        refined = solve_stride(problem, progress, max_wall_time_s=left,
+                               refine=Refinement(solution.x, tuple(added), solution.final, before))
+        rs = refined.summary
+        why = report.failure_reason()
+        summary = dataclasses.replace(
+            rs, task_id=task.id, stages=summary.stages + rs.stages, iterations=summary.iterations + rs.iterations,
+            wall_time_s=summary.wall_time_s + rs.wall_time_s,
+            extra={**summary.extra, **rs.extra, "cached_start": summary.extra.get("cached_start", "none"),
+                   "refined": f"the audit failed ({why}); dynamic nodes added at t = "
+                              + ", ".join(f"{t:.3f}" for t in added) + " s"})
+        if not summary.success:
+            return Prediction(task=task, summary=summary, plan=plan)
+        solution = refined
+        motion = sample_motion(problem, solution.x, summary, task.id, rate_hz=sample_rate_hz)
+        report = audit_motion(motion, periodicity="stride")
     if not report.passed:
         summary = dataclasses.replace(summary, success=False, message="IPOPT converged but the physics audit fails: " + report.failure_reason())
         return Prediction(task=task, summary=summary, plan=plan, audit=report,
                           motion=dataclasses.replace(motion, summary=summary))
     motion = dataclasses.replace(motion, summary=summary)
-    _store(cache, problem, solution)
+    if not added:  # a refined solution lies on another grid than the problem's: no start for the cache
+        _store(cache, problem, solution)
     return Prediction(task=task, summary=summary, motion=motion, plan=plan, audit=report)
 
 

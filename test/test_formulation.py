@@ -1146,3 +1146,51 @@ def test_event_refinement_adds_dynamic_nodes_after_every_gait_event_and_nothing_
     assert set(np.round(base, 12)) <= set(np.round(fine, 12))
     assert set(added) <= wanted and len(added) >= len(plan.event_times_s())  # more events than transfers
     assert len([e for e in plan.event_times_s() if 0.0 < e < T]) > 2 * len(plan.double_support_intervals())
+
+
+def test_a_point_carried_to_a_finer_grid_keeps_each_nodes_multipliers_at_its_node(small_problem):
+    """solver/grid_transfer.py: the refinement's start on the grid with an extra dynamic node. Every node of the
+    coarse grid keeps its rows' and lifted variables' multipliers; the extra node's and the kinematic nodes new to
+    the grid are 0; the continuity rows' are the same; the control points are the same and the lifted variables
+    are where the motion puts them."""
+    from jog_prediction.formulation.stride import (fore_aft_shape_nodes, stance_load_shape_pairs,
+                                                   vertical_load_shape_pairs, with_extra_nodes)
+    from jog_prediction.solver.grid_transfer import carry_to_grid
+    from jog_prediction.solver.solution_cache import WarmStart
+
+    src = small_problem
+    t = src.node_times
+    t_new = 0.5 * (t[1] + t[2])
+    dst = with_extra_nodes(src, [t_new])
+    assert dst.node_times.size == t.size + 1 and np.any(np.isclose(dst.node_times, t_new))
+    assert set(np.round(src.groups[1].times, 9)) < set(np.round(dst.groups[1].times, 9))
+    with pytest.raises(ValueError, match="extra nodes must lie in"):
+        with_extra_nodes(src, [-0.1])
+    a, b = StrideNLP(src), StrideNLP(dst)
+    rng = np.random.default_rng(2)
+    start = WarmStart(a.lift(src.x0) + 0.01 * rng.normal(size=a.nx), rng.normal(size=a.nx),
+                      rng.normal(size=a.ng_full))
+    out = carry_to_grid(src, start, b)
+    n = src.n_variables
+    assert np.array_equal(out.x[:n], start.x[:n]) and np.allclose(out.x, b.lift(start.x[:n]))
+    assert np.array_equal(out.lam_x[:n], start.lam_x[:n])
+    k_new = int(np.flatnonzero(np.isclose(dst.node_times, t_new))[0])
+    old = [k for k in range(dst.node_times.size) if k != k_new]
+    R = src.groups[0].rows.size
+    lam_src = start.lam_g[:R * t.size].reshape(t.size, R)
+    lam_dst = out.lam_g[:R * dst.node_times.size].reshape(-1, R)
+    assert np.array_equal(lam_dst[old], lam_src) and not np.any(lam_dst[k_new])
+    w_src, w_dst = src.lifted_columns(0), dst.lifted_columns(0)
+    assert np.array_equal(out.lam_x[w_dst[old]], start.lam_x[w_src]) and not np.any(out.lam_x[w_dst[k_new]])
+    ks, kd = src.groups[1].times, dst.groups[1].times
+    Rk = src.groups[1].rows.size
+    kin_src = start.lam_g[R * t.size:R * t.size + Rk * ks.size].reshape(ks.size, Rk)
+    off = R * dst.node_times.size
+    kin_dst = out.lam_g[off:off + Rk * kd.size].reshape(kd.size, Rk)
+    same = np.searchsorted(kd, ks - 1e-9)
+    assert np.array_equal(kin_dst[same], kin_src)
+    assert not np.any(np.delete(kin_dst, same, axis=0))
+    nc = a.ng_full - a.n_node_rows - len(vertical_load_shape_pairs(src)) - len(fore_aft_shape_nodes(src)) - len(
+        stance_load_shape_pairs(src))
+    assert nc > 0 and np.array_equal(out.lam_g[b.n_node_rows:b.n_node_rows + nc],
+                                     start.lam_g[a.n_node_rows:a.n_node_rows + nc])

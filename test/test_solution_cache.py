@@ -104,7 +104,9 @@ def test_a_cached_start_whose_motion_fails_the_audit_is_solved_again_from_the_re
 
     calls = []
 
-    def stand_in(problem, progress=None, max_wall_time_s=None, warm=None):
+    def stand_in(problem, progress=None, max_wall_time_s=None, warm=None, refine=None):
+        if refine is not None:  # the between-node refinement (its own test below): the same point again
+            return StrideSolution(refine.x.copy(), SolveSummary("", True, "", {}, 0.0, 0, 0.0, (), extra={}))
         calls.append({"warm": warm is not None, "time": max_wall_time_s})
         how = first_start if len(calls) == 1 else "none"
         stage = SolveStage(f"stand-in {len(calls)}", {"tracking": 0.5, "effort": 0.5}, True, "Solve_Succeeded",
@@ -126,3 +128,55 @@ def test_a_cached_start_whose_motion_fails_the_audit_is_solved_again_from_the_re
     assert s.extra["cached_start"].endswith("; solved from the reference")
     assert [st.name for st in s.stages] == ["stand-in 1", "stand-in 2"] and s.iterations == 30
     assert s.wall_time_s == pytest.approx(2.0)
+
+
+def test_a_stride_whose_limits_fail_between_the_nodes_is_solved_again_with_nodes_there(monkeypatch, tmp_path):
+    """pipeline.predict: where the audit of a converged stride finds a limit exceeded between the nodes, the last
+    stage runs again from that solution with a dynamic node at each failing check's worst sample, at most
+    between_node_refinements times, while new times come up; the summary counts every run. IPOPT is replaced by a
+    stand-in: the first solve returns the reference fit (which fails the real audit), each refinement a point
+    that fails elsewhere, the last the first solve's point again."""
+    from jog_msgs_py.task import load_task, thesis_task_path
+    from jog_prediction import pipeline
+    from jog_prediction.analysis import audit_motion
+    from jog_prediction.motion import SolveStage, SolveSummary
+    from jog_prediction.solver.ipopt import StrideSolution, sample_motion
+
+    calls = []
+
+    def stand_in(problem, progress=None, max_wall_time_s=None, warm=None, refine=None):
+        calls.append(refine)
+        stage = SolveStage(f"stand-in {len(calls)}", {"tracking": 0.5, "effort": 0.5}, True, "Solve_Succeeded",
+                           10, 1.0, 0.0, 0.0)
+        summary = SolveSummary("", True, "", {"tracking": 0.0, "effort": 0.0}, 0.0, 10, 1.0, (stage,),
+                               extra={"cached_start": "none"})
+        x = problem.x0.copy()
+        if len(calls) == 2:  # another point, whose audit fails elsewhere
+            x[:problem.basis.n_ctrl] += 0.05  # the first DOF (GT1): forward position
+            x = x * 1.02
+        return StrideSolution(x, summary)
+
+    monkeypatch.setattr(pipeline, "solve_stride", stand_in)
+    task = load_task(str(thesis_task_path()), ["id=refine"])
+    _, _, problem = pipeline._problem_for(task)
+    assert problem.settings.between_node_refinements == 2
+
+    def worst(x):
+        rep = audit_motion(sample_motion(problem, x, SolveSummary("", True, "", {}, 0.0, 0, 0.0, ()), "x"),
+                           periodicity="stride")
+        return sorted({round(float(c.where), 4) for c in rep.checks if not c.passed and np.isfinite(c.where)})
+
+    first = worst(problem.x0)
+    x2 = problem.x0.copy()
+    x2[:problem.basis.n_ctrl] += 0.05
+    second = worst(x2 * 1.02)
+    assert first and set(second) - set(first), "the stand-in's points must fail at other times"
+    result = pipeline.predict(task, cache=SolutionCache(tmp_path))
+    assert not result.success and "the physics audit fails" in result.summary.message
+    assert calls[0] is None and len(calls) == 3
+    assert np.array_equal(calls[1].x, problem.x0) and list(calls[1].times_s) == first
+    assert list(calls[2].times_s) == sorted(set(first) | set(second)) and np.array_equal(calls[2].x, x2 * 1.02)
+    s = result.summary
+    assert [st.name for st in s.stages] == ["stand-in 1", "stand-in 2", "stand-in 3"] and s.iterations == 30
+    assert s.wall_time_s == pytest.approx(3.0)
+    assert s.extra["refined"].startswith("the audit failed (") and s.extra["cached_start"] == "none"

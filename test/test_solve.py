@@ -239,3 +239,52 @@ def test_jog_analyze_writes_the_thesis_figures(solved, tmp_path):
     assert len(pngs) >= 4 and any(n.startswith("slices_") for n in pngs), pngs
     for p in tmp_path.glob("*.png"):
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size > 10_000
+
+
+def test_the_last_stage_again_with_a_node_added_between_two_nodes_holds_its_rows_there(solved):
+    """pipeline.predict's refinement (config/solver.yaml, between_node_refinements): the last stage solved again
+    from the session's solution with a dynamic node added between two of its nodes, where the solution's torque
+    is nearest its effort; a real IPOPT run from the stored solution's primal-dual point, carried to the finer
+    grid (solver/grid_transfer.py)."""
+    from jog_msgs_py.task import load_task, thesis_task_path
+    from jog_prediction import pipeline
+    from jog_prediction.formulation.stride import with_extra_nodes, with_nodes
+    from jog_prediction.solver.ipopt import Refinement, sample_motion, solve_stride
+    from jog_prediction.solver.nlp import StrideNLP
+    from jog_prediction.solver.solution_cache import SolutionCache
+
+    _, rec, _, _ = solved
+    task = load_task(str(thesis_task_path()))
+    _, _, problem = pipeline._problem_for(task)
+    warm = SolutionCache().load(problem)  # the session's cache (conftest.py: JOG_PREDICTION_CACHE)
+    assert warm is not None, "the session's solve stored no solution"
+    last = problem.settings.stages[-1]
+    grid = with_nodes(problem, last.nodes).node_times
+    # the sample farthest from every node (of those where a torque is nearest its effort): its worst between nodes
+    model = load_urdf_model(rec.urdf)
+    perm = dof_permutation(model, rec.dof_names)
+    effort = np.asarray(model.effortLimit)[6:]
+    rel = np.max(np.abs(np.asarray(rec.tau)[:, perm][:, 6:]) / effort, axis=1)
+    t_all = np.asarray(rec.time_s)
+    between = np.min(np.abs(t_all[:, None] - grid[None, :]), axis=1) > 2e-3
+    t_new = float(t_all[between][np.argmax(rel[between])])
+    refined = solve_stride(problem, refine=Refinement(warm.x[:problem.n_variables], (t_new,), warm))
+    s = refined.summary
+    assert s.success, s.message
+    # it resumes where the solution was: a near start, few iterations (a solve from the reference takes ~250)
+    assert s.extra["refined_start_violation"] <= problem.settings.cached_start_near_violation
+    assert s.iterations <= 30, s.iterations
+    assert len(s.stages) == 1 and s.stages[0].name == f"{last.name} (dynamic nodes added at t = {t_new:.3f} s)"
+    assert s.extra["nodes"] == grid.size + 1 and s.extra["refined_nodes_s"] == [t_new]
+    assert refined.final is not None and refined.final.x.size > warm.x.size  # the finer grid's: the next start
+    # the rows hold at the added node, and the motion passes the audit
+    prob = with_extra_nodes(with_nodes(problem, last.nodes), (t_new,))
+    k = int(np.flatnonzero(np.isclose(prob.node_times, t_new, atol=1e-9))[0])
+    nlp = StrideNLP(prob)
+    lb, ub = nlp.bounds(last.constraints)
+    g = nlp.g_value(nlp.lift(refined.x))
+    R = prob.groups[0].rows.size
+    rows = slice(k * R, (k + 1) * R)
+    assert np.all(g[rows] >= lb[rows] - 1e-6) and np.all(g[rows] <= ub[rows] + 1e-6)
+    report = audit_motion(sample_motion(problem, refined.x, s, "refined"), periodicity="stride")
+    assert report.passed, report.failure_reason()

@@ -84,6 +84,9 @@ class FormulationSettings:
     cached_start_max_iter: int = 1000
     cached_start_mu_init: float = 0.0  # IPOPT's initial barrier parameter from a near start; 0: ipopt_warm_start's
     cached_start_near_violation: float = 0.0  # a near start's largest row violation on the new task
+    # re-solves of the last stage with dynamic nodes added where the audit found a limit exceeded between the
+    # nodes (pipeline.predict, straight and curved strides); 0: none
+    between_node_refinements: int = 0
     # The one-step formulation (thesis ch. 3): the stages of its left step and of its right step (their nodes
     # counted per stride, like ``nodes``: a step takes half), and the acceleration slack of its boundary rows
     step_left_stages: tuple[StageSettings, ...] = ()
@@ -190,6 +193,11 @@ class FormulationSettings:
             if not (isinstance(kwargs["cached_start_max_iter"], int) and kwargs["cached_start_max_iter"] >= 1):
                 raise ValueError("config/solver.yaml: cached_start_max_iter must be an integer >= 1, got "
                                  f"{kwargs['cached_start_max_iter']!r}")
+        if "between_node_refinements" in kwargs:
+            value = kwargs["between_node_refinements"]
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise ValueError("config/solver.yaml: between_node_refinements must be an integer >= 0, got "
+                                 f"{value!r}")
         for key in ("cached_start_mu_init", "cached_start_near_violation"):
             if key in kwargs:
                 value = kwargs[key]

@@ -763,6 +763,21 @@ def with_nodes(problem: StrideProblem, nodes: int) -> StrideProblem:
     return dataclasses.replace(problem, settings=settings, groups=groups)
 
 
+def with_extra_nodes(problem: StrideProblem, times_s: Sequence[float]) -> StrideProblem:
+    """The same problem with dynamic nodes added at ``times_s`` (in [0, T]; the kinematic grid contains them)."""
+    t = np.asarray(times_s, dtype=float).ravel()
+    plan = problem.plan
+    if t.size and (np.any(t < 0.0) or np.any(t > plan.duration_s)):
+        raise ValueError(f"extra nodes must lie in [0, {plan.duration_s:.4f}] s, got {t.tolist()}")
+    settings = problem.settings
+    dyn, kin = problem.groups
+    t_nodes = _merge_times(dyn.times, t)
+    t_kin = _kinematic_times(plan, t_nodes, settings.kinematic_rate_hz)
+    groups = (_group(dyn.name, dyn.function, dyn.rows, t_nodes, plan, settings, _dynamic_bounds, effort=True),
+              _group(kin.name, kin.function, kin.rows, t_kin, plan, settings, _kinematic_bounds, effort=False))
+    return dataclasses.replace(problem, groups=groups)
+
+
 def build_stride_problem(human: HumanModel, plan: GaitPlan, reference: ReferenceFn, tracked: Sequence[bool],
                          settings: FormulationSettings | None = None,
                          boundary: StepBoundary | None = None,

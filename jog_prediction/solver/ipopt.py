@@ -14,10 +14,11 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
-from ..formulation.stride import StrideProblem, node_parameters, stride_turn, with_nodes
+from ..formulation.stride import StrideProblem, node_parameters, stride_turn, with_extra_nodes, with_nodes
 from ..model.joints import DOF_NAMES, NDOF
 from ..motion import Motion, SolveStage, SolveSummary
 from .blas_threads import single_blas_thread
+from .grid_transfer import carry_to_grid
 from .heap import retained_heap
 from .nlp import StrideNLP
 from .solution_cache import WarmStart
@@ -130,6 +131,23 @@ FROM_CACHE = " (from a cached solution)"
 EXACT_CONTINUATION = " (exact Hessian, from its last iterate)"
 
 
+@dataclass(frozen=True)
+class Refinement:
+    """A re-solve of the last stage from a solution's control points ``x`` on its grid with dynamic nodes added
+    at ``times_s``: where the audit found a limit exceeded between the nodes (pipeline.predict). ``start``: that
+    solution's final primal-dual point (StrideSolution.final), on the last stage's grid with the extra nodes
+    ``start_times_s`` (a refinement's); the refinement resumes from it (solver/grid_transfer.py). Without one it
+    starts from ``x`` with the warm options and no multipliers."""
+
+    x: np.ndarray
+    times_s: tuple[float, ...]
+    start: WarmStart | None = None
+    start_times_s: tuple[float, ...] = ()
+
+    def stage_suffix(self) -> str:
+        return " (dynamic nodes added at t = " + ", ".join(f"{t:.3f}" for t in self.times_s) + " s)"
+
+
 def _for_cached_start(problem: StrideProblem) -> StrideProblem:
     """``problem`` as its last stage solves it from a cached solution. The Gauss-Newton effort Hessian that
     carries the staged solve from the reference lost its way there: the cw stride with a 40 lb backpack from the
@@ -157,16 +175,18 @@ def load_ipopt_plugin() -> None:
 
 
 def solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
-                 max_wall_time_s: float | None = None, warm: WarmStart | None = None) -> StrideSolution:
+                 max_wall_time_s: float | None = None, warm: WarmStart | None = None,
+                 refine: Refinement | None = None) -> StrideSolution:
     """Run the stages of ``problem.settings`` (see :func:`_solve_stride`) with the heap kept (solver/heap.py)
     and one BLAS thread (solver/blas_threads.py)."""
     load_ipopt_plugin()
     with retained_heap(), single_blas_thread():
-        return _solve_stride(problem, progress, max_wall_time_s, warm)
+        return _solve_stride(problem, progress, max_wall_time_s, warm, refine)
 
 
 def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
-                  max_wall_time_s: float | None = None, warm: WarmStart | None = None) -> StrideSolution:
+                  max_wall_time_s: float | None = None, warm: WarmStart | None = None,
+                  refine: Refinement | None = None) -> StrideSolution:
     """Run the stages of ``problem.settings``, each warm-started from the one before.
 
     A stage with its own ``nodes`` runs on that time grid (the same control points): the first stages
@@ -175,7 +195,13 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
     ``warm``: the final primal-dual point of an earlier solve of the same problem, or of one with other loads
     (``solution_cache``): only the last stage runs, from there; if it does not converge, the full staged solve
     follows.
+
+    ``refine``: only the last stage runs, on its grid with the extra dynamic nodes, from the refinement's
+    solution (as from a cached one: solver/grid_transfer.py). Its ``final`` is on that grid: a start for the next
+    refinement, not for the solution cache.
     """
+    if refine is not None and warm is not None:
+        raise ValueError("a refinement starts from its own solution, not from a cached one")
     t_setup = time.perf_counter()
     budget = float(max_wall_time_s or problem.settings.max_wall_time_s)
     t_start = time.perf_counter()  # reset below: the limit counts from the first solver's set-up on
@@ -200,6 +226,8 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
         n = int(st.nodes or problem.settings.nodes)
         if (n, cached) not in variants:
             variant = problem if n == problem.settings.nodes else with_nodes(problem, n)
+            if refine is not None:
+                variant = with_extra_nodes(variant, refine.times_s)
             if cached:
                 variant = _for_cached_start(variant)
             variants[n, cached] = variant
@@ -220,6 +248,13 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
             suffix = FROM_CACHE if not warm.origin else f" (from the cached solution with {warm.origin})"
             stage_list = (dataclasses.replace(stage_list[-1], name=stage_list[-1].name + suffix),)
             start = warm
+    if refine is not None:
+        stage_list = (dataclasses.replace(stage_list[-1], name=stage_list[-1].name + refine.stage_suffix()),)
+        if refine.start is not None:
+            n_last = int(stage_list[-1].nodes or problem.settings.nodes)
+            src = problem if n_last == problem.settings.nodes else with_nodes(problem, n_last)
+            start = carry_to_grid(with_extra_nodes(src, refine.start_times_s), refine.start,
+                                  instance_for(stage_list[-1], cached=True).nlp)
     inst = instance_for(stage_list[0], cached=start is not None)
     setup_s = time.perf_counter() - t_setup
     # The time limit counts the solve, as before per-grid set-ups existed: building the first problem's
@@ -227,7 +262,7 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
     t_start = time.perf_counter()
     state["t0"] = t_start
 
-    x = problem.x0.copy()
+    x = problem.x0.copy() if refine is None else np.asarray(refine.x, dtype=float).copy()
     start_violation, start_mu = float("nan"), 0.0
     lam_x = np.zeros_like(x)
     lam_g_full = np.zeros(0)
@@ -278,7 +313,7 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
                 lam_x[nlp.n_ctrl_vars:] = 0.0
                 args.update(lam_x0=lam_x, lam_g0=lam_g_full[nlp.kept])
             run = inst.warm
-        elif previous is not None:
+        elif previous is not None or refine is not None:
             # another time grid: no multipliers to carry, but the warm options keep IPOPT at the previous
             # solution (the cold start's bound push put the first iterate 25.6 off the new grid's rows, and
             # the final stage on 71 nodes took 107 iterations from there, 85 from the kept point)
@@ -330,7 +365,7 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
                                      time.perf_counter() - t1, float(sol["f"]), viol))
         if ok:
             completed += 1
-        if not ok and start is not None and not (state.get("timed_out") or state.get("cancelled")):
+        if not ok and start is not None and refine is None and not (state.get("timed_out") or state.get("cancelled")):
             # the cached start did not converge here: solve from the beginning in the time that is left
             left = budget - (time.perf_counter() - t_start)
             full = solve_stride(problem, progress, max_wall_time_s=max(left, 1e-3))
@@ -370,6 +405,12 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
                    "cached_start_mu_init": start_mu or dict(problem.settings.ipopt_warm_start).get("mu_init", 0.1)}
                   if start is not None else {})},
     )
+    if refine is not None:
+        summary.extra["refined_nodes_s"] = list(refine.times_s)
+        summary.extra["cached_start"] = "none"
+        for key in ("cached_start_violation", "cached_start_mu_init"):  # the refinement's start's, not a cache's
+            if key in summary.extra:
+                summary.extra[key.replace("cached_start", "refined_start")] = summary.extra.pop(key)
     final = WarmStart(x_full, lam_x, lam_g_full) if success else None
     return StrideSolution(x, summary, tuple(stage_x), final)
 
