@@ -13,7 +13,8 @@ stride first from the reference (the cold solve, cache empty), then the loaded o
 
 Each line: the wall time of the solve (``solve_time_s``: set-up included; what the node reports), IPOPT's
 iterations, whether the cached start was used, the objective and whether the physics audit passed (the
-pipeline audits every solution with pinocchio). Then the median per case. A machine probe before and after
+pipeline audits every solution with pinocchio), then its stages' iterations (a between-node refinement is a stage
+of its own). Then the median per case. A machine probe before and after
 (bench/solve_stride.py's) says how fast the machine was meanwhile. The issue's target for a warm re-plan: 1 s.
 """
 from __future__ import annotations
@@ -40,7 +41,8 @@ def _line(label: str, pred) -> str:
     terms = " / ".join(f"{k} {v:.5g}" for k, v in s.objective_terms.items())
     return (f"{label:<28} {s.wall_time_s:7.1f} s  {s.iterations:4d} iterations  cached start "
             f"{s.extra.get('cached_start', '?'):<8} success {s.success}  {terms}  audit {audit}"
-            + ("" if s.success else f"  ({s.message})"))
+            + ("" if s.success else f"  ({s.message})")
+            + "\n    stages: " + ", ".join(f"{st.name} {st.iterations}" for st in s.stages))
 
 
 def main() -> None:

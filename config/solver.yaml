@@ -162,8 +162,9 @@ formulation:
   # exceeded between the nodes, the last stage is solved again from that solution with a dynamic node added at
   # each failing check's worst sample, at most this many times (pipeline.predict). The 2.2 m/s stride's right
   # ankle eversion peaked at 40.5 N*m (effort 40) 4 ms before a node, between nodes at 29.4 and 38.0 N*m; with a
-  # node there the last stage took 56 iterations from that solution to one that passes, the objective unchanged
-  # to 0.1 % (session 18, docs/formulation.md).
+  # node there the last stage took 56 iterations from that solution's control points to one that passes, the
+  # objective unchanged to 0.1 %. It now resumes from the solution's primal-dual point on the finer grid
+  # (solver/grid_transfer.py; the suite's stride with a node added: 7.7 s) (session 18, docs/formulation.md).
   between_node_refinements: 2
 
 stages:

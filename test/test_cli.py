@@ -83,9 +83,10 @@ def test_keep_failed_writes_a_motion_that_fails_the_audit_apart(tmp_path, monkey
     from jog_prediction.motion import SolveStage
     from jog_prediction.solver.ipopt import StrideSolution
 
-    def converged_at_the_initial_guess(problem, progress=None, max_wall_time_s=None, warm=None):
+    def converged_at_the_initial_guess(problem, progress=None, max_wall_time_s=None, warm=None, refine=None):
+        # a between-node refinement (pipeline.predict) converges at the same point: the audit fails the same way
         stage = SolveStage("stand-in", {"tracking": 0.5, "effort": 0.5}, True, "Solve_Succeeded", 1, 1.0, 0.0, 0.0)
-        return StrideSolution(problem.x0.copy(), SolveSummary("", True, "", {"tracking": 0.0, "effort": 0.0}, 0.0,
+        return StrideSolution(problem.x0.copy() if refine is None else refine.x.copy(), SolveSummary("", True, "", {"tracking": 0.0, "effort": 0.0}, 0.0,
                                                                1, 1.0, (stage,), extra={"cached_start": "none"}))
 
     monkeypatch.setattr(pipeline, "solve_stride", converged_at_the_initial_guess)
@@ -101,6 +102,7 @@ def test_keep_failed_writes_a_motion_that_fails_the_audit_apart(tmp_path, monkey
     bag = tmp_path / "bags" / "audit_failed" / "unaudited"
     assert last["success"] is False and "the physics audit fails" in last["message"] and last["bag_path"] == str(bag)
     assert f"jog-analyze {bag}" in err and not (tmp_path / "bags" / "unaudited").exists()
+    assert "the audit failed (" in err and "dynamic nodes added at t = " in err  # the refinement's line
     rec = read_motion(bag)
     assert rec.result["success"] is False and rec.result["message"] == last["message"]
     assert not audit_motion(rec, periodicity="stride").passed

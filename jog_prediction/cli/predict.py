@@ -70,6 +70,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"jog-predict: the cached solution of this task did not converge: {cached}", file=sys.stderr)
     elif cached != "none":
         print(f"jog-predict: cached solutions: {cached} (--no-cache solves from the reference)", file=sys.stderr)
+    if "refined" in result.summary.extra:
+        print(f"jog-predict: {result.summary.extra['refined']} (config/solver.yaml, between_node_refinements)",
+              file=sys.stderr)
     start_ns = time.time_ns()
 
     def write(out: Path):
