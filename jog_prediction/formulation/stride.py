@@ -457,8 +457,8 @@ def _node_functions(human: HumanModel, sym: SymbolicModel, torque: TorqueLimits,
         ("double_support_cop", 4),
         ("flight_wrench", 6),
     ))
-    g = ca.vertcat(W_needed / bw - w[:6], strength_torque_rows, static_rows, strength_upper, strength_lower, effort_rows, fz / bw,
-                   friction / bw, zmp_rows, ds_rows, w[:6])
+    g = ca.vertcat(W_needed / bw - w[:6], strength_torque_rows, static_rows, strength_upper, strength_lower,
+                   effort_rows, fz / bw, friction / bw, zmp_rows, ds_rows, w[:6])
     assert g.shape[0] == dyn_rows.size
     tau_n = ca.vertcat(*[tau[int(i)] for i in act]) / torque.effort_normaliser
     dyn_fn = ca.Function("stride_node", [q, v, a, p, w], [g, tau_n], ["q", "v", "a", "p", "w"], ["g", "tau_n"])

@@ -32,11 +32,9 @@ def carry_to_grid(src: StrideProblem, start: WarmStart, dst: StrideNLP) -> WarmS
     lam_x = np.zeros(dst.nx)
     lam_x[:n] = start.lam_x[:n]
     lam_g = np.zeros(dst.ng_full)
-    maps = []
     row_src = row_dst = 0
     for g, (gs, gd) in enumerate(zip(src.groups, prob.groups)):
         k = _node_map(gs.times, gd.times)
-        maps.append(k)
         R = gs.rows.size
         block = start.lam_g[row_src:row_src + R * gs.times.size].reshape(gs.times.size, R)
         lam_g[row_dst:row_dst + R * gd.times.size].reshape(gd.times.size, R)[k] = block
@@ -52,7 +50,8 @@ def carry_to_grid(src: StrideProblem, start: WarmStart, dst: StrideNLP) -> WarmS
     def keys(problem: StrideProblem, t: np.ndarray) -> list[tuple]:
         out = [("vertical", round(t[a], 9), round(t[b], 9), s) for a, b, s in vertical_load_shape_pairs(problem)]
         out += [("fore_aft", round(t[k_], 9), s) for k_, _, s in fore_aft_shape_nodes(problem)]
-        out += [("stance", round(t[a], 9), round(t[b], 9), s) for a, _, b, _, s, _ in stance_load_shape_pairs(problem)]
+        out += [("stance", round(t[a], 9), round(t[b], 9), s)
+                for a, _, b, _, s, _ in stance_load_shape_pairs(problem)]
         return out
 
     ks, kd = keys(src, t_src), keys(prob, t_dst)
