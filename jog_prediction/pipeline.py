@@ -161,8 +161,7 @@ def predict(task: JogTask, progress: ProgressFn | None = None, sample_rate_hz: f
         # The rows hold at the nodes; a limit the audit finds exceeded between them gets a node there
         # (config/solver.yaml, between_node_refinements): the last stage again, from this solution.
         left = task.solver.max_time_s - (time.perf_counter() - started)
-        where = sorted({round(float(c.where), 4) for c in report.checks if not c.passed and np.isfinite(c.where)})
-        new = [t for t in where if all(abs(t - a) > 1e-4 for a in added)]
+        new = _new_failure_times(report, added)
         if report.passed or left <= 0.0 or not new:
             break
         before, added = tuple(added), sorted(added + new)
@@ -189,6 +188,15 @@ def predict(task: JogTask, progress: ProgressFn | None = None, sample_rate_hz: f
     if not added:  # a refined solution lies on another grid than the problem's: no start for the cache
         _store(cache, problem, solution)
     return Prediction(task=task, summary=summary, motion=motion, plan=plan, audit=report)
+
+
+def _new_failure_times(report: AuditReport, added: list[float], start_s: float = 0.0) -> list[float]:
+    """The times (from ``start_s``, where the checked problem's time begins) of the worst samples of the failed
+    checks that have one, after ``start_s``, and no node added there yet: where a between-node refinement adds
+    dynamic nodes."""
+    where = sorted({round(float(c.where) - start_s, 4) for c in report.checks
+                    if not c.passed and np.isfinite(c.where) and c.where > start_s + 1e-9})
+    return [t for t in where if all(abs(t - a) > 1e-4 for a in added)]
 
 
 def _plan_extra(plan: GaitPlan) -> dict[str, float]:
@@ -259,21 +267,50 @@ def _predict_steps(task: JogTask, progress: ProgressFn | None, sample_rate_hz: f
     if not rs.success:
         return Prediction(task=task, summary=summary, plan=plan)
     # eq. 3.16 joins positions only: how much the velocities change where the steps meet
+    rate = sample_rate_hz
+    left_motion = sample_motion(left, left_solution.x, summary, task.id, rate_hz=rate)
+    motion = join_steps(left_motion, sample_motion(right, right_solution.x, summary, task.id, rate_hz=rate), summary,
+                        task.id)
+    report = audit_motion(motion, periodicity="stride")
+    added: list[float] = []
+    for _ in range(right.settings.between_node_refinements):
+        # as predict's for a stride, for the right step's samples (its start is joined to the left step's end,
+        # which a refinement of the left step would move: a failure there is left as it is)
+        remaining = task.solver.max_time_s - (time.perf_counter() - started)
+        new = _new_failure_times(report, added, start_s=left.basis.duration_s)
+        if report.passed or remaining <= 0.0 or not new:
+            break
+        before, added = tuple(added), sorted(added + new)
+        refined = solve_stride(right, progress, max_wall_time_s=remaining,
+                               refine=Refinement(right_solution.x, tuple(added), right_solution.final, before))
+        rs = refined.summary
+        summary = dataclasses.replace(
+            summary, success=rs.success, message="" if rs.success else "right step: " + rs.message,
+            objective_terms={k: ls.objective_terms.get(k, 0.0) + rs.objective_terms.get(k, 0.0)
+                             for k in ("tracking", "effort")} | {"symmetry": ls.objective_terms.get("symmetry", 0.0)},
+            constraint_violation=max(ls.constraint_violation, rs.constraint_violation),
+            iterations=summary.iterations + rs.iterations, wall_time_s=summary.wall_time_s + rs.wall_time_s,
+            stages=summary.stages + rs.stages,
+            extra={**summary.extra, "refined": f"the audit failed ({report.failure_reason()}); dynamic nodes added to "
+                   "the right step at t = " + ", ".join(f"{t:.3f}" for t in added) + " s of it"})
+        if not rs.success:
+            return Prediction(task=task, summary=summary, plan=plan)
+        right_solution = refined
+        motion = join_steps(dataclasses.replace(left_motion, summary=summary),
+                            sample_motion(right, right_solution.x, summary, task.id, rate_hz=rate), summary, task.id)
+        report = audit_motion(motion, periodicity="stride")
     r_start, r_end = end_states(right.basis, right.control_points(right_solution.x))
     jumps = np.abs(np.stack([r_start[1] - end[1], start[1] - r_end[1]])).max(axis=0)
     body = np.array(symmetry_dofs())
     summary.extra["junction_velocity_jump"] = {
         "largest_rad_s": float(jumps.max()), "dof": DOF_NAMES[int(jumps.argmax())],
         "largest_without_arms_rad_s": float(jumps[body].max()), "dof_without_arms": DOF_NAMES[int(body[jumps[body].argmax()])]}
-    rate = sample_rate_hz
-    motion = join_steps(sample_motion(left, left_solution.x, summary, task.id, rate_hz=rate),
-                        sample_motion(right, right_solution.x, summary, task.id, rate_hz=rate), summary, task.id)
-    report = audit_motion(motion, periodicity="stride")
     if not report.passed:
         summary = dataclasses.replace(summary, success=False,
                                       message="IPOPT converged but the physics audit fails: " + report.failure_reason())
         return Prediction(task=task, summary=summary, plan=plan, audit=report,
                           motion=dataclasses.replace(motion, summary=summary))
     _store(cache, left, left_solution)
-    _store(cache, right, right_solution)
+    if not added:  # a refined step lies on another grid than its problem's
+        _store(cache, right, right_solution)
     return Prediction(task=task, summary=summary, motion=motion, plan=plan, audit=report)
