@@ -160,13 +160,11 @@ def predict(task: JogTask, progress: ProgressFn | None = None, sample_rate_hz: f
     for _ in range(problem.settings.between_node_refinements):
         # The rows hold at the nodes; a limit the audit finds exceeded between them gets a node there
         # (config/solver.yaml, between_node_refinements): the last stage again, from this solution.
-        left = task.solver.max_time_s - (time.perf_counter() - started)
-        new = _new_failure_times(report, added)
-        if report.passed or left <= 0.0 or not new:
+        step = _refine(problem, solution, report, added, task.solver.max_time_s - (time.perf_counter() - started),
+                       progress)
+        if step is None:
             break
-        before, added = tuple(added), sorted(added + new)
-        refined = solve_stride(problem, progress, max_wall_time_s=left,
-                               refine=Refinement(solution.x, tuple(added), solution.final, before))
+        refined, added = step
         rs = refined.summary
         why = report.failure_reason()
         summary = dataclasses.replace(
@@ -190,13 +188,23 @@ def predict(task: JogTask, progress: ProgressFn | None = None, sample_rate_hz: f
     return Prediction(task=task, summary=summary, motion=motion, plan=plan, audit=report)
 
 
-def _new_failure_times(report: AuditReport, added: list[float], start_s: float = 0.0) -> list[float]:
-    """The times (from ``start_s``, where the checked problem's time begins) of the worst samples of the failed
-    checks that have one, after ``start_s``, and no node added there yet: where a between-node refinement adds
-    dynamic nodes."""
+def _refine(problem: StrideProblem, solution: StrideSolution, report: AuditReport, added: list[float],
+            remaining_s: float, progress: ProgressFn | None,
+            start_s: float = 0.0) -> tuple[StrideSolution, list[float]] | None:
+    """One between-node refinement of ``problem``'s last stage from ``solution`` (config/solver.yaml,
+    between_node_refinements): a dynamic node at the worst sample of each failed check that has one, after
+    ``start_s`` (where ``problem``'s time begins in the audited motion) and not in ``added`` (the nodes its grid
+    has already). Returns (the refined solution, every added node), or None where there is nothing to add or no
+    time left."""
     where = sorted({round(float(c.where) - start_s, 4) for c in report.checks
                     if not c.passed and np.isfinite(c.where) and c.where > start_s + 1e-9})
-    return [t for t in where if all(abs(t - a) > 1e-4 for a in added)]
+    new = [t for t in where if all(abs(t - a) > 1e-4 for a in added)]
+    if report.passed or remaining_s <= 0.0 or not new:
+        return None
+    nodes = sorted(added + new)
+    refined = solve_stride(problem, progress, max_wall_time_s=remaining_s,
+                           refine=Refinement(solution.x, tuple(nodes), solution.final, tuple(added)))
+    return refined, nodes
 
 
 def _plan_extra(plan: GaitPlan) -> dict[str, float]:
@@ -276,13 +284,11 @@ def _predict_steps(task: JogTask, progress: ProgressFn | None, sample_rate_hz: f
     for _ in range(right.settings.between_node_refinements):
         # as predict's for a stride, for the right step's samples (its start is joined to the left step's end,
         # which a refinement of the left step would move: a failure there is left as it is)
-        remaining = task.solver.max_time_s - (time.perf_counter() - started)
-        new = _new_failure_times(report, added, start_s=left.basis.duration_s)
-        if report.passed or remaining <= 0.0 or not new:
+        step = _refine(right, right_solution, report, added,
+                       task.solver.max_time_s - (time.perf_counter() - started), progress, start_s=left.basis.duration_s)
+        if step is None:
             break
-        before, added = tuple(added), sorted(added + new)
-        refined = solve_stride(right, progress, max_wall_time_s=remaining,
-                               refine=Refinement(right_solution.x, tuple(added), right_solution.final, before))
+        refined, added = step
         rs = refined.summary
         summary = dataclasses.replace(
             summary, success=rs.success, message="" if rs.success else "right step: " + rs.message,
@@ -296,8 +302,8 @@ def _predict_steps(task: JogTask, progress: ProgressFn | None, sample_rate_hz: f
         if not rs.success:
             return Prediction(task=task, summary=summary, plan=plan)
         right_solution = refined
-        motion = join_steps(dataclasses.replace(left_motion, summary=summary),
-                            sample_motion(right, right_solution.x, summary, task.id, rate_hz=rate), summary, task.id)
+        motion = join_steps(left_motion, sample_motion(right, right_solution.x, summary, task.id, rate_hz=rate),
+                            summary, task.id)
         report = audit_motion(motion, periodicity="stride")
     r_start, r_end = end_states(right.basis, right.control_points(right_solution.x))
     jumps = np.abs(np.stack([r_start[1] - end[1], start[1] - r_end[1]])).max(axis=0)
