@@ -148,6 +148,15 @@ formulation:
   # 1e-3), and the curves' full solve takes 850-1,140 iterations.
   cached_start_effort_hessian: exact
   cached_start_max_iter: 1000
+  # A Gauss-Newton stage ends early when it stalls: its objective within 0.1 % of itself over 10 iterations while
+  # its rows hold within 1e-2. It then goes on with the exact Hessian from its last primal-dual iterate (as after
+  # IPOPT's max_iter). The straight stride's last stage sat at an objective of 1.0431-1.0432 from iteration ~75
+  # to ~140 of its 164 (dual infeasibility 1e-3 to 5e-2, steps cut to 1e-3 by the line search), the 2.2 m/s
+  # stride's at 1.656 for ~500 of its 1,000; from the first one's iterate 75 the exact Hessian converged in 15
+  # (session 19, docs/formulation.md). Assumption: the window and the thresholds.
+  gauss_newton_stall_window: 10
+  gauss_newton_stall_objective_change: 1.0e-3
+  gauss_newton_stall_violation: 1.0e-2
   # A cached start whose point already nearly holds the new task's rows (largest violation <= this; a small change
   # of the task) runs with IPOPT's barrier parameter starting at cached_start_mu_init instead of ipopt_warm_start's
   # 1e-3. From 1e-3 IPOPT first moved away from the solution it started at and converged anew: the 40 lb stride's

@@ -82,6 +82,12 @@ class FormulationSettings:
     # solution already; and the most IPOPT iterations it may take before the full staged solve takes over
     cached_start_effort_hessian: str = "exact"
     cached_start_max_iter: int = 1000
+    # A Gauss-Newton stage that has stalled: its objective within this relative change over this many iterations
+    # while its rows hold within this violation. It then goes on with the exact Hessian from its last primal-dual
+    # iterate (solver/ipopt.py), as after IPOPT's max_iter. A window of 0: no such test
+    gauss_newton_stall_window: int = 0
+    gauss_newton_stall_objective_change: float = 1e-3
+    gauss_newton_stall_violation: float = 1e-2
     cached_start_mu_init: float = 0.0  # IPOPT's initial barrier parameter from a near start; 0: ipopt_warm_start's
     cached_start_near_violation: float = 0.0  # a near start's largest row violation on the new task
     # re-solves of the last stage with dynamic nodes added where the audit found a limit exceeded between the
@@ -198,6 +204,18 @@ class FormulationSettings:
             if isinstance(value, bool) or not isinstance(value, int) or value < 0:
                 raise ValueError("config/solver.yaml: between_node_refinements must be an integer >= 0, got "
                                  f"{value!r}")
+        if "gauss_newton_stall_window" in kwargs:
+            value = kwargs["gauss_newton_stall_window"]
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise ValueError("config/solver.yaml: gauss_newton_stall_window must be an integer >= 0, got "
+                                 f"{value!r}")
+        for key in ("gauss_newton_stall_objective_change", "gauss_newton_stall_violation"):
+            if key in kwargs:
+                value = kwargs[key]
+                if isinstance(value, bool) or not isinstance(value, (int, float)) or not float(value) > 0.0:
+                    raise ValueError(f"config/solver.yaml: {key} must be a number > 0 (YAML reads 1e-3 as text: "
+                                     f"write 1.0e-3), got {value!r}")
+                kwargs[key] = float(value)
         for key in ("cached_start_mu_init", "cached_start_near_violation"):
             if key in kwargs:
                 value = kwargs[key]

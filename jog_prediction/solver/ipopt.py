@@ -7,6 +7,7 @@ function, which may return True to stop the solve (cancel). Failures carry IPOPT
 from __future__ import annotations
 
 import dataclasses
+import gc
 import time
 from dataclasses import dataclass
 from typing import Callable
@@ -129,6 +130,20 @@ def _instance(problem: StrideProblem, budget: float, report, rows: np.ndarray | 
 
 FROM_CACHE = " (from a cached solution)"
 EXACT_CONTINUATION = " (exact Hessian, from its last iterate)"
+STALLED = "Gauss_Newton_Stalled"
+
+
+def _stalled(history: list[tuple[float, float]], settings) -> bool:
+    """Whether the (objective, row violation) of a stage's iterations so far end in a stall: over the last
+    ``gauss_newton_stall_window`` iterations the objective moved by at most ``gauss_newton_stall_objective_change``
+    of itself, and every iterate held its rows within ``gauss_newton_stall_violation`` (config/solver.yaml)."""
+    window = settings.gauss_newton_stall_window
+    if window <= 0 or len(history) <= window:
+        return False
+    f = np.array([h[0] for h in history[-window - 1:]])
+    v = np.array([h[1] for h in history[-window - 1:]])
+    return bool(np.all(np.isfinite(f)) and v.max() <= settings.gauss_newton_stall_violation
+                and f.max() - f.min() <= settings.gauss_newton_stall_objective_change * max(abs(f[-1]), 1e-12))
 
 
 @dataclass(frozen=True)
@@ -211,10 +226,16 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
         if time.perf_counter() - t_start > budget:
             state["timed_out"] = True
             return True
-        if progress is None:
-            return False
-        stop = bool(progress(Progress(state["stage"], it, obj, viol, time.perf_counter() - state["t0"])))
-        state["cancelled"] = state.get("cancelled", False) or stop
+        stop = False
+        if progress is not None:
+            stop = bool(progress(Progress(state["stage"], it, obj, viol, time.perf_counter() - state["t0"])))
+            state["cancelled"] = state.get("cancelled", False) or stop
+        history = state.get("watch")
+        if history is not None and not stop:
+            history.append((obj, viol))
+            if _stalled(history, problem.settings):
+                state["stalled"] = True
+                return True
         return stop
 
     variants: dict[tuple[int, bool], StrideProblem] = {}
@@ -233,7 +254,15 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
             variants[n, cached] = variant
         rows = StrideNLP.bounded_rows(variants[n, cached], st.constraints, st.torque_limit_scale)
         key = (n, cached, rows.tobytes())
+        # A stage needs its own instance only: the others' NLPs and IPOPT's memory go before it is built (the
+        # straight stride peaked at 1.58 GB with the exact continuations' instances beside the stages', 0.98 GB
+        # without them). The caller holds no other instance when it asks.
+        stale = [k for k in instances if k != key]
+        for other in stale:
+            del instances[other]
         if key not in instances:
+            if stale:
+                gc.collect()  # anything of theirs in a reference cycle
             instances[key] = _instance(variants[n, cached], budget, report, rows,
                                        problem.settings.cached_start_mu_init if cached else 0.0)
         return instances[key]
@@ -266,7 +295,7 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
     start_violation, start_mu = float("nan"), 0.0
     lam_x = np.zeros_like(x)
     lam_g_full = np.zeros(0)
-    previous: _Instance | None = None
+    previous_problem: StrideProblem | None = None
     previous_weights: tuple[float, float, float] | None = None
     stages: list[SolveStage] = []
     stage_x: list[np.ndarray] = []
@@ -279,6 +308,7 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
             break
         state["stage"] = st.name
         t_inst = time.perf_counter()
+        inst = nlp = run = cb = cont = None  # the previous stage's instance goes (instance_for)
         inst = instance_for(st, cached=start is not None)
         setup_s += time.perf_counter() - t_inst
         cb = inst.callback
@@ -303,7 +333,7 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
             if inst.near is not None and start_violation <= problem.settings.cached_start_near_violation:
                 run = inst.near
                 start_mu = problem.settings.cached_start_mu_init
-        elif previous is not None and previous.problem is inst.problem:
+        elif previous_problem is not None and previous_problem is inst.problem:
             # same time grid: the previous multipliers belong to the same rows (0 for rows it did not bound);
             # the lifted variables' bound multipliers are dropped (held fixed before, free now, or free both).
             # They are the previous objective's: after a change of the weights (kinematic -> ground) they
@@ -313,13 +343,19 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
                 lam_x[nlp.n_ctrl_vars:] = 0.0
                 args.update(lam_x0=lam_x, lam_g0=lam_g_full[nlp.kept])
             run = inst.warm
-        elif previous is not None or refine is not None:
+        elif previous_problem is not None or refine is not None:
             # another time grid: no multipliers to carry, but the warm options keep IPOPT at the previous
             # solution (the cold start's bound push put the first iterate 25.6 off the new grid's rows, and
             # the final stage on 71 nodes took 107 iterations from there, 85 from the kept point)
             run = inst.warm
-        previous, previous_weights = inst, weights
+        previous_problem, previous_weights = inst.problem, weights
+        # only a Gauss-Newton stage (effort weighed, no cached start's exact Hessian) is watched for a stall
+        state["watch"] = [] if (problem.settings.gauss_newton_stall_window > 0 and start is None and st.effort > 0.0
+                                and problem.settings.effort_hessian == "gauss_newton"
+                                and problem.settings.cached_start_effort_hessian == "exact") else None
+        state["stalled"] = False
         sol = run(**args)
+        state["watch"] = None
         stats = run.stats()
         x_full = np.array(sol["x"]).ravel()
         x = x_full[:nlp.n_ctrl_vars].copy()
@@ -329,6 +365,9 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
         gval = np.array(sol["g"]).ravel()
         viol = float(np.max(np.concatenate([[0.0], lbg_s - gval, gval - ubg_s])))
         status = str(stats.get("return_status", "unknown"))
+        stalled = bool(state["stalled"]) and status == "User_Requested_Stop"
+        if stalled:
+            status = STALLED
         ok = status in _SUCCESS
         stage_weights = {"tracking": st.tracking, "effort": st.effort}
         if st.symmetry:
@@ -336,13 +375,16 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
         stages.append(SolveStage(st.name, stage_weights, ok, status,
                                  int(stats.get("iter_count", 0)), time.perf_counter() - t0,
                                  float(sol["f"]), viol))
-        if (status == "Maximum_Iterations_Exceeded" and start is None
+        if ((status == "Maximum_Iterations_Exceeded" or stalled) and start is None
                 and problem.settings.effort_hessian != problem.settings.cached_start_effort_hessian
                 and not (state.get("timed_out") or state.get("cancelled"))):
             # The Gauss-Newton Hessian can cycle near a solution (dual infeasibility up and down for hundreds of
-            # iterations, feasible): go on from the last primal-dual iterate as a cached start does, with the
-            # exact Hessian (config/solver.yaml, cached_start_effort_hessian), at most cached_start_max_iter.
-            cont = instance_for(st, cached=True)
+            # iterations, feasible) or creep to it: go on from the last primal-dual iterate as a cached start does,
+            # with the exact Hessian (config/solver.yaml, cached_start_effort_hessian), at most
+            # cached_start_max_iter. The stall test (gauss_newton_stall_window) ends such a stage early.
+            inst = nlp = run = cb = None
+            cont = inst = instance_for(st, cached=True)
+            nlp = cont.nlp
             name = st.name + EXACT_CONTINUATION
             state["stage"] = name
             cont.callback.iteration = 0
@@ -368,6 +410,8 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
         if not ok and start is not None and refine is None and not (state.get("timed_out") or state.get("cancelled")):
             # the cached start did not converge here: solve from the beginning in the time that is left
             left = budget - (time.perf_counter() - t_start)
+            inst = nlp = run = cb = cont = None
+            instances.clear()  # the full solve builds its own
             full = solve_stride(problem, progress, max_wall_time_s=max(left, 1e-3))
             extra = {**full.summary.extra, "cached_start": f"failed ({status}); solved from the reference"}
             return dataclasses.replace(full, summary=dataclasses.replace(
