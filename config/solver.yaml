@@ -152,8 +152,9 @@ formulation:
   # its rows hold within 1e-2. It then goes on with the exact Hessian from its last primal-dual iterate (as after
   # IPOPT's max_iter). The straight stride's last stage sat at an objective of 1.0431-1.0432 from iteration ~75
   # to ~140 of its 164 (dual infeasibility 1e-3 to 5e-2, steps cut to 1e-3 by the line search), the 2.2 m/s
-  # stride's at 1.656 for ~500 of its 1,000; from the first one's iterate 75 the exact Hessian converged in 15
-  # (session 19, docs/formulation.md). Assumption: the window and the thresholds.
+  # stride's at 1.656 for ~500 of its 1,000. The continuation starts at cached_start_mu_init: from the stall
+  # at iteration 75 the exact Hessian took 17 iterations to 1.0214 (the 164-iteration run: 1.0199), from mu 1e-3
+  # 3 to 1.0431 at mu 10^-4.5 (session 19, docs/formulation.md). Assumption: the window and the thresholds.
   gauss_newton_stall_window: 10
   gauss_newton_stall_objective_change: 1.0e-3
   gauss_newton_stall_violation: 1.0e-2

@@ -381,7 +381,11 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
             # The Gauss-Newton Hessian can cycle near a solution (dual infeasibility up and down for hundreds of
             # iterations, feasible) or creep to it: go on from the last primal-dual iterate as a cached start does,
             # with the exact Hessian (config/solver.yaml, cached_start_effort_hessian), at most
-            # cached_start_max_iter. The stall test (gauss_newton_stall_window) ends such a stage early.
+            # cached_start_max_iter. The stall test (gauss_newton_stall_window) ends such a stage early. It
+            # starts with a cached start's barrier parameter (cached_start_mu_init, 1e-5): from the warm options'
+            # 1e-3 the straight stride's last stage stopped at 10^-4.5 (tolerance met), 2.2 % above the objective
+            # it reached with 1e-5 in 14 more iterations, and the re-solve from the stored solution, which starts
+            # at 1e-5, would then move on from it.
             inst = nlp = run = cb = None
             cont = inst = instance_for(st, cached=True)
             nlp = cont.nlp
@@ -390,7 +394,7 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
             cont.callback.iteration = 0
             cont.callback.lbg, cont.callback.ubg = lbg_s, ubg_s
             t1 = time.perf_counter()
-            run = cont.warm
+            run = cont.near if cont.near is not None else cont.warm
             sol = run(x0=x_full, p=list(weights), lbx=lbx, ubx=ubx, lbg=lbg_s, ubg=ubg_s, lam_x0=lam_x,
                       lam_g0=lam_g_full[cont.nlp.kept])
             stats = run.stats()
