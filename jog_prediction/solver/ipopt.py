@@ -91,15 +91,35 @@ class StrideSolution:
 
 @dataclass
 class _Instance:
-    """One IPOPT set-up for one time grid: the problem on that grid, its NLP callbacks and two solvers."""
+    """One IPOPT set-up for one time grid: the problem on that grid, its NLP callbacks and its solvers."""
 
     problem: StrideProblem
     nlp: StrideNLP
     callback: "_IterationCallback"
-    cold: ca.Function
-    warm: ca.Function
     ng: int
-    near: ca.Function | None = None  # the warm solver with cached_start_mu_init (a cached start near feasibility)
+    # how to build each IPOPT solver ("cold"; "warm": the warm-start options; "near": those with
+    # cached_start_mu_init, for a cached start near feasibility), built on first use: a stage runs one or two of
+    # them, and each took ~0.13 s to build (a cached start's set-up: 2.4 s, of which 0.40 s for the three)
+    builders: dict[str, Callable[[], ca.Function]]
+    built: dict[str, ca.Function] = dataclasses.field(default_factory=dict)
+
+    def solver(self, kind: str) -> ca.Function:
+        if kind not in self.built:
+            self.built[kind] = self.builders[kind]()
+        return self.built[kind]
+
+    @property
+    def cold(self) -> ca.Function:
+        return self.solver("cold")
+
+    @property
+    def warm(self) -> ca.Function:
+        return self.solver("warm") if "warm" in self.builders else self.cold
+
+    @property
+    def near(self) -> ca.Function | None:
+        """The near start's solver; None where the instance has none (not a cached start's)."""
+        return self.solver("near") if "near" in self.builders else None
 
 
 def _instance(problem: StrideProblem, budget: float, report, rows: np.ndarray | None = None,
@@ -118,14 +138,16 @@ def _instance(problem: StrideProblem, budget: float, report, rows: np.ndarray | 
     def solver(suffix: str, extra: dict) -> ca.Function:
         return ca.nlpsol(name + suffix, "ipopt", {"x": X, "p": w, "f": f, "g": g}, {**opts, **extra})
 
-    cold = solver("", {})
     # Later stages start from the previous stage's primal-dual solution. IPOPT's default start pushes every
     # variable away from its bounds (control points sit on joint limits), which broke the velocity
     # continuity rows by ~4 rad/s at each stage's first iterate; the warm-start options keep the point.
     warm_opts = {f"ipopt.{k}": v for k, v in problem.settings.ipopt_warm_start}
-    warm = solver("_warm", warm_opts) if warm_opts else cold
-    near = solver("_near", {**warm_opts, "ipopt.mu_init": near_mu_init}) if near_mu_init > 0.0 else None
-    return _Instance(problem, nlp, cb, cold, warm, int(g.shape[0]), near)
+    builders = {"cold": lambda: solver("", {})}
+    if warm_opts:
+        builders["warm"] = lambda: solver("_warm", warm_opts)
+    if near_mu_init > 0.0:
+        builders["near"] = lambda: solver("_near", {**warm_opts, "ipopt.mu_init": near_mu_init})
+    return _Instance(problem, nlp, cb, int(g.shape[0]), builders)
 
 
 FROM_CACHE = " (from a cached solution)"
@@ -330,7 +352,7 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
             # converged anew (config/solver.yaml, cached_start_near_violation).
             g0 = nlp.g_value(start.x)
             start_violation = float(np.max(np.concatenate([[0.0], lbg_s - g0, g0 - ubg_s])))
-            if inst.near is not None and start_violation <= problem.settings.cached_start_near_violation:
+            if "near" in inst.builders and start_violation <= problem.settings.cached_start_near_violation:
                 run = inst.near
                 start_mu = problem.settings.cached_start_mu_init
         elif previous_problem is not None and previous_problem is inst.problem:
@@ -394,7 +416,7 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
             cont.callback.iteration = 0
             cont.callback.lbg, cont.callback.ubg = lbg_s, ubg_s
             t1 = time.perf_counter()
-            run = cont.near if cont.near is not None else cont.warm
+            run = cont.near if "near" in cont.builders else cont.warm
             sol = run(x0=x_full, p=list(weights), lbx=lbx, ubx=ubx, lbg=lbg_s, ubg=ubg_s, lam_x0=lam_x,
                       lam_g0=lam_g_full[cont.nlp.kept])
             stats = run.stats()
