@@ -207,6 +207,13 @@ def _refine(problem: StrideProblem, solution: StrideSolution, report: AuditRepor
     return refined, nodes
 
 
+def _joined_terms(ls: SolveSummary, rs: SolveSummary) -> dict[str, float]:
+    """The joined stride's objective terms from its steps': f1 and f2 are integrals over time, so the two steps' sum
+    is the stride's; f3 is the left step's alone."""
+    return {k: ls.objective_terms.get(k, 0.0) + rs.objective_terms.get(k, 0.0)
+            for k in ("tracking", "effort")} | {"symmetry": ls.objective_terms.get("symmetry", 0.0)}
+
+
 def _plan_extra(plan: GaitPlan) -> dict[str, float]:
     """The plan's numbers a stride's summary carries."""
     return {"step_length_m": plan.step_length_m, "stride_time_s": plan.stride_time_s, "speed_mps": plan.speed_mps}
@@ -253,9 +260,7 @@ def _predict_steps(task: JogTask, progress: ProgressFn | None, sample_rate_hz: f
     summary = SolveSummary(
         task_id=task.id, success=rs.success,
         message="" if rs.success else "right step: " + rs.message,
-        # f1 and f2 are integrals over time: the two steps' sum is the stride's; f3 is the left step's alone
-        objective_terms={k: ls.objective_terms.get(k, 0.0) + rs.objective_terms.get(k, 0.0)
-                         for k in ("tracking", "effort")} | {"symmetry": ls.objective_terms.get("symmetry", 0.0)},
+        objective_terms=_joined_terms(ls, rs),
         constraint_violation=max(ls.constraint_violation, rs.constraint_violation),
         iterations=ls.iterations + rs.iterations, wall_time_s=ls.wall_time_s + rs.wall_time_s,
         stages=ls.stages + rs.stages, n_variables=ls.n_variables + rs.n_variables,
@@ -275,11 +280,14 @@ def _predict_steps(task: JogTask, progress: ProgressFn | None, sample_rate_hz: f
     if not rs.success:
         return Prediction(task=task, summary=summary, plan=plan)
     # eq. 3.16 joins positions only: how much the velocities change where the steps meet
-    rate = sample_rate_hz
-    left_motion = sample_motion(left, left_solution.x, summary, task.id, rate_hz=rate)
-    motion = join_steps(left_motion, sample_motion(right, right_solution.x, summary, task.id, rate_hz=rate), summary,
-                        task.id)
-    report = audit_motion(motion, periodicity="stride")
+    left_motion = sample_motion(left, left_solution.x, summary, task.id, rate_hz=sample_rate_hz)
+
+    def joined(right_x: np.ndarray) -> tuple[Motion, AuditReport]:
+        motion = join_steps(left_motion, sample_motion(right, right_x, summary, task.id, rate_hz=sample_rate_hz),
+                            summary, task.id)
+        return motion, audit_motion(motion, periodicity="stride")
+
+    motion, report = joined(right_solution.x)
     added: list[float] = []
     for _ in range(right.settings.between_node_refinements):
         # as predict's for a stride, for the right step's samples (its start is joined to the left step's end,
@@ -292,8 +300,7 @@ def _predict_steps(task: JogTask, progress: ProgressFn | None, sample_rate_hz: f
         rs = refined.summary
         summary = dataclasses.replace(
             summary, success=rs.success, message="" if rs.success else "right step: " + rs.message,
-            objective_terms={k: ls.objective_terms.get(k, 0.0) + rs.objective_terms.get(k, 0.0)
-                             for k in ("tracking", "effort")} | {"symmetry": ls.objective_terms.get("symmetry", 0.0)},
+            objective_terms=_joined_terms(ls, rs),
             constraint_violation=max(ls.constraint_violation, rs.constraint_violation),
             iterations=summary.iterations + rs.iterations, wall_time_s=summary.wall_time_s + rs.wall_time_s,
             stages=summary.stages + rs.stages,
@@ -302,9 +309,7 @@ def _predict_steps(task: JogTask, progress: ProgressFn | None, sample_rate_hz: f
         if not rs.success:
             return Prediction(task=task, summary=summary, plan=plan)
         right_solution = refined
-        motion = join_steps(left_motion, sample_motion(right, right_solution.x, summary, task.id, rate_hz=rate),
-                            summary, task.id)
-        report = audit_motion(motion, periodicity="stride")
+        motion, report = joined(right_solution.x)
     r_start, r_end = end_states(right.basis, right.control_points(right_solution.x))
     jumps = np.abs(np.stack([r_start[1] - end[1], start[1] - r_end[1]])).max(axis=0)
     body = np.array(symmetry_dofs())

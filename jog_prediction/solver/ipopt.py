@@ -117,9 +117,13 @@ class _Instance:
         return self.solver("warm") if "warm" in self.builders else self.cold
 
     @property
-    def near(self) -> ca.Function | None:
-        """The near start's solver; None where the instance has none (not a cached start's)."""
-        return self.solver("near") if "near" in self.builders else None
+    def has_near(self) -> bool:
+        return "near" in self.builders
+
+    @property
+    def near(self) -> ca.Function:
+        """The near start's solver (a cached start's instance has one; others run the warm one)."""
+        return self.solver("near") if self.has_near else self.warm
 
 
 def _instance(problem: StrideProblem, budget: float, report, rows: np.ndarray | None = None,
@@ -261,7 +265,9 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
         return stop
 
     variants: dict[tuple[int, bool], StrideProblem] = {}
-    instances: dict[tuple[int, bool, bytes], _Instance] = {}
+    # The one instance a stage needs (key, instance): another stage's goes before it is built (the straight
+    # stride peaked at 1.58 GB with the exact continuations' instances beside the stages', 0.98 GB without them)
+    held: list = []
 
     def instance_for(st, cached: bool = False) -> _Instance:
         """The solver for a stage: its time grid, and only the rows it bounds; ``cached``: for a start from a
@@ -276,18 +282,13 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
             variants[n, cached] = variant
         rows = StrideNLP.bounded_rows(variants[n, cached], st.constraints, st.torque_limit_scale)
         key = (n, cached, rows.tobytes())
-        # A stage needs its own instance only: the others' NLPs and IPOPT's memory go before it is built (the
-        # straight stride peaked at 1.58 GB with the exact continuations' instances beside the stages', 0.98 GB
-        # without them). The caller holds no other instance when it asks.
-        stale = [k for k in instances if k != key]
-        for other in stale:
-            del instances[other]
-        if key not in instances:
-            if stale:
-                gc.collect()  # anything of theirs in a reference cycle
-            instances[key] = _instance(variants[n, cached], budget, report, rows,
-                                       problem.settings.cached_start_mu_init if cached else 0.0)
-        return instances[key]
+        if not held or held[0] != key:  # the caller holds no other instance when it asks
+            if held:
+                held.clear()
+                gc.collect()  # anything of the old one's in a reference cycle
+            held[:] = [key, _instance(variants[n, cached], budget, report, rows,
+                                      problem.settings.cached_start_mu_init if cached else 0.0)]
+        return held[1]
 
     if not problem.settings.stages:
         raise ValueError("the solver settings list no stages")
@@ -307,6 +308,8 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
             start = carry_to_grid(with_extra_nodes(src, refine.start_times_s), refine.start,
                                   instance_for(stage_list[-1], cached=True).nlp)
     inst = instance_for(stage_list[0], cached=start is not None)
+    # a stage at max_iter or stalled goes on with the cached start's Hessian (below); a cached start has it already
+    can_continue = start is None and problem.settings.effort_hessian != problem.settings.cached_start_effort_hessian
     setup_s = time.perf_counter() - t_setup
     # The time limit counts the solve, as before per-grid set-ups existed: building the first problem's
     # derivatives is set-up (reported as setup_s); later grids' set-ups count toward the limit.
@@ -330,7 +333,7 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
             break
         state["stage"] = st.name
         t_inst = time.perf_counter()
-        inst = nlp = run = cb = cont = None  # the previous stage's instance goes (instance_for)
+        inst = nlp = run = cb = None  # the previous stage's instance goes (instance_for)
         inst = instance_for(st, cached=start is not None)
         setup_s += time.perf_counter() - t_inst
         cb = inst.callback
@@ -352,7 +355,7 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
             # converged anew (config/solver.yaml, cached_start_near_violation).
             g0 = nlp.g_value(start.x)
             start_violation = float(np.max(np.concatenate([[0.0], lbg_s - g0, g0 - ubg_s])))
-            if "near" in inst.builders and start_violation <= problem.settings.cached_start_near_violation:
+            if inst.has_near and start_violation <= problem.settings.cached_start_near_violation:
                 run = inst.near
                 start_mu = problem.settings.cached_start_mu_init
         elif previous_problem is not None and previous_problem is inst.problem:
@@ -371,10 +374,10 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
             # the final stage on 71 nodes took 107 iterations from there, 85 from the kept point)
             run = inst.warm
         previous_problem, previous_weights = inst.problem, weights
-        # only a Gauss-Newton stage (effort weighed, no cached start's exact Hessian) is watched for a stall
-        state["watch"] = [] if (problem.settings.gauss_newton_stall_window > 0 and start is None and st.effort > 0.0
-                                and problem.settings.effort_hessian == "gauss_newton"
-                                and problem.settings.cached_start_effort_hessian == "exact") else None
+        # only a stage that the exact Hessian can continue is watched for a stall, and one whose effort is
+        # weighed (without it the two Hessians are the same)
+        state["watch"] = [] if (can_continue and st.effort > 0.0
+                                and problem.settings.gauss_newton_stall_window > 0) else None
         state["stalled"] = False
         sol = run(**args)
         state["watch"] = None
@@ -397,8 +400,7 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
         stages.append(SolveStage(st.name, stage_weights, ok, status,
                                  int(stats.get("iter_count", 0)), time.perf_counter() - t0,
                                  float(sol["f"]), viol))
-        if ((status == "Maximum_Iterations_Exceeded" or stalled) and start is None
-                and problem.settings.effort_hessian != problem.settings.cached_start_effort_hessian
+        if ((status == "Maximum_Iterations_Exceeded" or stalled) and can_continue
                 and not (state.get("timed_out") or state.get("cancelled"))):
             # The Gauss-Newton Hessian can cycle near a solution (dual infeasibility up and down for hundreds of
             # iterations, feasible) or creep to it: go on from the last primal-dual iterate as a cached start does,
@@ -409,21 +411,21 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
             # it reached with 1e-5 in 14 more iterations, and the re-solve from the stored solution, which starts
             # at 1e-5, would then move on from it.
             inst = nlp = run = cb = None
-            cont = inst = instance_for(st, cached=True)
-            nlp = cont.nlp
+            inst = instance_for(st, cached=True)
+            nlp = inst.nlp
             name = st.name + EXACT_CONTINUATION
             state["stage"] = name
-            cont.callback.iteration = 0
-            cont.callback.lbg, cont.callback.ubg = lbg_s, ubg_s
+            inst.callback.iteration = 0
+            inst.callback.lbg, inst.callback.ubg = lbg_s, ubg_s
             t1 = time.perf_counter()
-            run = cont.near if "near" in cont.builders else cont.warm
+            run = inst.near
             sol = run(x0=x_full, p=list(weights), lbx=lbx, ubx=ubx, lbg=lbg_s, ubg=ubg_s, lam_x0=lam_x,
-                      lam_g0=lam_g_full[cont.nlp.kept])
+                      lam_g0=lam_g_full[nlp.kept])
             stats = run.stats()
             x_full = np.array(sol["x"]).ravel()
             x = x_full[:nlp.n_ctrl_vars].copy()
             lam_x = np.array(sol["lam_x"]).ravel()
-            lam_g_full = cont.nlp.full_multipliers(np.array(sol["lam_g"]).ravel())
+            lam_g_full = nlp.full_multipliers(np.array(sol["lam_g"]).ravel())
             stage_x[-1] = x.copy()
             gval = np.array(sol["g"]).ravel()
             viol = float(np.max(np.concatenate([[0.0], lbg_s - gval, gval - ubg_s])))
@@ -436,8 +438,8 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
         if not ok and start is not None and refine is None and not (state.get("timed_out") or state.get("cancelled")):
             # the cached start did not converge here: solve from the beginning in the time that is left
             left = budget - (time.perf_counter() - t_start)
-            inst = nlp = run = cb = cont = None
-            instances.clear()  # the full solve builds its own
+            inst = nlp = run = cb = None
+            held.clear()  # the full solve builds its own
             full = solve_stride(problem, progress, max_wall_time_s=max(left, 1e-3))
             extra = {**full.summary.extra, "cached_start": f"failed ({status}); solved from the reference"}
             return dataclasses.replace(full, summary=dataclasses.replace(
