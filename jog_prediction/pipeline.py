@@ -27,7 +27,7 @@ from .gait.plan import GaitPlan, make_gait_plan
 from .model.builder import HumanModel, Loads, Subject, build_human_model
 from .model.joints import DOF_NAMES
 from .motion import Motion, SolveSummary
-from .reference import load_reference_stride
+from .reference import ReferenceStride, load_reference_stride
 from .solver.ipopt import (ProgressFn, Refinement, StrideSolution, join_steps, load_ipopt_plugin, sample_motion,
                            solve_stride)
 from .solver.nlp import prepare_derivatives
@@ -68,18 +68,29 @@ def _human_model(subject: Subject, loads: Loads) -> HumanModel:
     return build_human_model(subject, loads)
 
 
+@functools.lru_cache(maxsize=4)
+def _reference_stride(subject: Subject, loads: Loads) -> ReferenceStride:
+    """The tracking reference mapped onto that model, kept like it (0.04 s a build: the trial is read, mapped and
+    normalised). Its arrays are made read-only, so that no problem build can change the next task's reference."""
+    reference = load_reference_stride(_human_model(subject, loads))
+    for value in vars(reference).values():
+        if isinstance(value, np.ndarray):
+            value.setflags(write=False)
+    return reference
+
+
 def _problem_for(task: JogTask, boundary: StepBoundary | None = None,
                  initial_motion=None) -> tuple[HumanModel, GaitPlan, StrideProblem]:
     """The task's stride problem, or (formulation "step") the problem of the step ``boundary`` names;
     ``initial_motion``: what its initial guess fits (build_stride_problem)."""
-    human = _human_model(Subject(task.subject.stature_m, task.subject.mass_kg, task.subject.sex,
-                                 task.subject.strength_scale),
-                         Loads(backpack_kg=task.loads.backpack_kg, left_hand_kg=task.loads.left_hand_kg))
+    subject = Subject(task.subject.stature_m, task.subject.mass_kg, task.subject.sex, task.subject.strength_scale)
+    loads = Loads(backpack_kg=task.loads.backpack_kg, left_hand_kg=task.loads.left_hand_kg)
+    human = _human_model(subject, loads)
     if (task.formulation == "step") != (boundary is not None):
         raise ValueError("a step task's problems are built per step (StepBoundary), a stride's without one")
     step = {} if boundary is None else {"step": boundary.step}
     plan = make_gait_plan(**task.gait_plan_kwargs(), foot_layout=FootLayout.from_model(human), **step)
-    reference = load_reference_stride(human)
+    reference = _reference_stride(subject, loads)
     settings = FormulationSettings.load(overrides={"control_points": task.solver.control_points,
                                                    "nodes": task.solver.nodes})
     ipopt = dict(settings.ipopt)

@@ -63,3 +63,24 @@ def test_derivatives_are_built_once_per_group_function():
     gc.collect()
     # bounded: at most two models' groups are kept
     assert len(nlp_module._BUILT) <= nlp_module._BUILT.kept
+
+
+def test_the_pipelines_reference_is_kept_per_model_and_cannot_be_changed():
+    from jog_prediction.model.builder import Subject
+    from jog_prediction.pipeline import _human_model, _reference_stride
+
+    subject = Subject(1.8, 83.26, "male", 1.0)
+    first = _reference_stride(subject, Loads())
+    assert _reference_stride(subject, Loads()) is first
+    other = _reference_stride(dataclasses.replace(subject, stature_m=1.7), Loads())
+    assert other is not first and not (other.q == first.q).all()  # mapped onto the shorter model's segments
+    fresh = load_reference_stride(_human_model(subject, Loads()))
+    assert (fresh.q == first.q).all() and (fresh.phase == first.phase).all()
+    for name in ("q", "phase", "tracked", "drift_removed"):
+        assert not getattr(first, name).flags.writeable, name
+
+
+def test_a_models_urdf_is_written_once():
+    human = build_human_model()
+    text = human.to_urdf()
+    assert human.to_urdf() is text and "<robot" in text

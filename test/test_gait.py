@@ -230,6 +230,20 @@ def test_contact_positions_are_the_footholds_points(jog):
             assert xy == fh.point_xy(frame)
 
 
+
+@pytest.mark.parametrize("path", ["straight", "cw"])
+def test_stance_contacts_agree_with_the_single_queries(path):
+    # node_parameters reads stance_contacts alone; the rest of the formulation reads the single queries
+    plan = make_gait_plan(path=path)
+    seen = set()
+    for t in np.concatenate([np.linspace(0.0, plan.duration_s, 53), plan.event_times_s()]):
+        stance = plan.stance_contacts(t)
+        assert tuple(c.side for c, _ in stance) == plan.stance_feet(t)
+        assert tuple(fh for _, fh in stance) == plan.stance_footholds(t)
+        assert {f: fh.point_xy(f) for c, fh in stance for f in c.frames} == plan.contact_positions(t)
+        seen.add(len(stance))
+    assert seen == {1, 2}  # single and double support both met (the thesis jog has no flight phase)
+
 # ---- validation -------------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("kwargs, field", [
     ({"gait": "run"}, "gait"),

@@ -21,6 +21,7 @@ Decisions the solver side has to match:
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Literal, Mapping, Sequence
@@ -167,47 +168,50 @@ def zmp_of_wrench(w: np.ndarray) -> np.ndarray:
         return np.stack([-w[..., 4] / fz, w[..., 3] / fz, np.zeros_like(fz)], axis=-1)
 
 
-def _cross2(a: np.ndarray, b: np.ndarray) -> float:
-    return float(a[0] * b[1] - a[1] * b[0])
+# The hull helpers work on plain floats: a foot has 3-4 contact points, and numpy's per-call overhead on such
+# tiny arrays was most of the audit's hull time (~0.1 s of a stride's 140 samples).
+def _cross2(ox: float, oy: float, ax: float, ay: float, bx: float, by: float) -> float:
+    """z of (a - o) x (b - o)."""
+    return (ax - ox) * (by - oy) - (ay - oy) * (bx - ox)
 
 
-def _convex_hull(pts: np.ndarray) -> np.ndarray:
+def _convex_hull(pts) -> list[tuple[float, float]]:
     """Counter-clockwise hull (Andrew's monotone chain); collinear input gives its two end points."""
-    p = np.unique(np.round(pts, 12), axis=0)
+    p = sorted({(round(float(x), 12), round(float(y), 12)) for x, y in pts})
     if len(p) <= 2:
         return p
-    p = p[np.lexsort((p[:, 1], p[:, 0]))]
 
     def half(points):
-        h: list[np.ndarray] = []
+        h: list[tuple[float, float]] = []
         for pt in points:
-            while len(h) >= 2 and _cross2(h[-1] - h[-2], pt - h[-2]) <= 0.0:
+            while len(h) >= 2 and _cross2(*h[-2], *h[-1], *pt) <= 0.0:
                 h.pop()
             h.append(pt)
         return h
 
     lower, upper = half(p), half(p[::-1])
-    return np.array(lower[:-1] + upper[:-1])
+    return lower[:-1] + upper[:-1]
 
 
-def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
-    ab = b - a
-    L2 = float(ab @ ab)
-    t = 0.0 if L2 == 0.0 else float(np.clip((p - a) @ ab / L2, 0.0, 1.0))
-    return float(np.linalg.norm(p - (a + t * ab)))
+def _segment_distance(px: float, py: float, a: tuple[float, float], b: tuple[float, float]) -> float:
+    abx, aby = b[0] - a[0], b[1] - a[1]
+    L2 = abx * abx + aby * aby
+    t = 0.0 if L2 == 0.0 else min(max(((px - a[0]) * abx + (py - a[1]) * aby) / L2, 0.0), 1.0)
+    return math.hypot(px - (a[0] + t * abx), py - (a[1] + t * aby))
 
 
 def distance_to_hull(p: np.ndarray, pts: np.ndarray) -> float:
     """Distance (2-D) from ``p`` to the convex hull of ``pts``; 0 inside."""
-    h = _convex_hull(np.asarray(pts, dtype=float))
+    px, py = float(p[0]), float(p[1])
+    h = _convex_hull(np.asarray(pts, dtype=float)[:, :2].tolist())
     if len(h) == 1:
-        return float(np.linalg.norm(p - h[0]))
+        return math.hypot(px - h[0][0], py - h[0][1])
     if len(h) == 2:
-        return _segment_distance(p, h[0], h[1])
+        return _segment_distance(px, py, h[0], h[1])
     edges = [(h[i], h[(i + 1) % len(h)]) for i in range(len(h))]
-    if all(_cross2(b - a, p - a) >= 0.0 for a, b in edges):
+    if all(_cross2(*a, *b, px, py) >= 0.0 for a, b in edges):
         return 0.0
-    return min(_segment_distance(p, a, b) for a, b in edges)
+    return min(_segment_distance(px, py, a, b) for a, b in edges)
 
 
 def _check(name, value, limit, unit, where_idx, time_s, sense="<=", detail="") -> AuditCheck:
@@ -259,12 +263,17 @@ def audit_motion(
     contact_z = {s: np.zeros((n, len(contact_ids[s]))) for s in sides}
     contact_xy = {s: np.zeros((n, len(contact_ids[s]), 2)) for s in sides}
     lowest_speed = {s: np.zeros(n) for s in sides}
+    # one vector of external forces for every sample (a list was converted on each rnea call); only the wrench
+    # joints' entries are ever non-zero, and they are reset per sample
+    fext = pin.StdVec_Force()
+    fext.extend(pin.Force.Zero() for _ in range(model.njoints))
     for k in range(n):
         q, v, a = Q[k], V[k], A[k]
         com = pin.centerOfMass(model, data, q, False)
         pin.forwardKinematics(model, data, q, v)
         pin.updateFramePlacements(model, data)
-        fext = [pin.Force.Zero() for _ in range(model.njoints)]
+        for jid in wrench_joint.values():
+            fext[jid] = pin.Force.Zero()
         for s in sides:
             jid = wrench_joint[s]
             fext[jid] += data.oMi[jid].actInv(pin.Force(grf[s][k, :3], grf[s][k, 3:]))

@@ -29,6 +29,7 @@ pressure at the ZMP, between the feet.)
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from typing import Callable, Sequence
 
@@ -307,17 +308,28 @@ class StrideProblem:
         return np.asarray(x, dtype=float).reshape(NDOF, self.basis.n_ctrl).T
 
 
+def _mean(values: Sequence[float]) -> float:
+    """numpy's mean of a few numbers, to the bit: added in order (Python's sum() compensates since 3.12, and the
+    parameters' last bits move IPOPT's path)."""
+    total = 0.0
+    for v in values:
+        total += v
+    return total / len(values)
+
+
 def node_parameters(plan: GaitPlan, t: float, settings: FormulationSettings) -> np.ndarray:
     """The numbers a node's constraints depend on: foot centres, support mode, support rectangle."""
-    feet = plan.stance_feet(t)
-    pos = plan.contact_positions(t)
+    # plain floats: a problem build calls this at every node of both groups, a sampling at every sample
+    stance = plan.stance_contacts(t)
+    feet = tuple(c.side for c, _ in stance)
+    pos = {f: fh.point_xy(f) for c, fh in stance for f in c.frames}
     centres = {}
     for side in ("left", "right"):
-        pts = [np.array(pos[f]) for f in pos if f.startswith(side[0] + "_")]
+        pts = [pos[f] for f in pos if f.startswith(side[0] + "_")]
         if pts:
-            centres[side] = np.mean(pts, axis=0)
-    cL = centres.get("left", np.zeros(2))
-    cR = centres.get("right", np.zeros(2))
+            centres[side] = (_mean([p[0] for p in pts]), _mean([p[1] for p in pts]))
+    cL = centres.get("left", (0.0, 0.0))
+    cR = centres.get("right", (0.0, 0.0))
     is_double = 1.0 if len(feet) == 2 else 0.0
     left_share = 1.0 if feet == ("left",) else 0.0
     # The support rectangle's long axis: the stance foot's yaw (on a curve each foot is yawed by theta from
@@ -325,18 +337,18 @@ def node_parameters(plan: GaitPlan, t: float, settings: FormulationSettings) -> 
     # the heading, and keep exactly that axis.
     yaw = plan.heading_rad
     if plan.turn != 0 and feet:
-        yaw = float(np.mean([fh.yaw_rad for fh in plan.stance_footholds(t)]))
-    e = np.array([np.cos(yaw), np.sin(yaw)])
-    e_perp = np.array([-e[1], e[0]])
+        yaw = _mean([fh.yaw_rad for _, fh in stance])
+    ex, ey = math.cos(yaw), math.sin(yaw)
     if pos:
         xy = np.array(list(pos.values()))
-        centre = xy.mean(axis=0)
-        along = (xy - centre) @ e
-        lateral = (xy - centre) @ e_perp
+        centre = (_mean(xy[:, 0].tolist()), _mean(xy[:, 1].tolist()))
+        # numpy's products, as before: a written-out dot product differs in the last bit on a curve
+        along = (xy - centre) @ np.array([ex, ey])
+        lateral = (xy - centre) @ np.array([-ey, ex])
         s_min, s_max = along.min() - settings.zmp_margin_m, along.max() + settings.zmp_margin_m
         half_w = max(np.abs(lateral).max(), 0.0) + 0.5 * plan.foot_layout.foot_width_m - settings.zmp_lateral_inset_m
     else:  # flight: no support region
-        centre, s_min, s_max, half_w = np.zeros(2), 0.0, 0.0, 0.0
+        centre, s_min, s_max, half_w = (0.0, 0.0), 0.0, 0.0, 0.0
     # Double support: each foot's centre of pressure is its centre plus one common offset (split_ground_wrench).
     # The offset's range along e that keeps both on their feet: the sole from heel to toe (the points the audit
     # takes the hull of) relative to each foot's centre, grown by the ZMP margin, intersected over the two feet;
@@ -344,15 +356,16 @@ def node_parameters(plan: GaitPlan, t: float, settings: FormulationSettings) -> 
     ds_lo, ds_hi, ds_half_w = 0.0, 0.0, 0.0
     if is_double:
         lo, hi = [], []
-        for fh, side in zip(plan.stance_footholds(t), feet):
-            c = centres[side]
-            along_foot = [(np.array(fh.point_xy(f"{side[0]}_{pt}")) - c) @ e for pt in ("heel", "midfoot", "toe")]
+        for (c, fh), side in zip(stance, feet):
+            cx, cy = centres[side]
+            along_foot = [(np.array(fh.point_xy(f"{side[0]}_{pt}")) - (cx, cy)) @ np.array([ex, ey])
+                          for pt in ("heel", "midfoot", "toe")]
             lo.append(min(along_foot))
             hi.append(max(along_foot))
         ds_lo, ds_hi = max(lo) - settings.zmp_margin_m, min(hi) + settings.zmp_margin_m
         ds_half_w = 0.5 * plan.foot_layout.foot_width_m - settings.zmp_lateral_inset_m
-    return np.concatenate([cL, cR, [is_double, left_share], centre, e, [s_min, s_max, half_w], [float(len(feet))],
-                           [ds_lo, ds_hi, ds_half_w]])
+    return np.array([*cL, *cR, is_double, left_share, *centre, ex, ey, s_min, s_max, half_w, float(len(feet)),
+                     ds_lo, ds_hi, ds_half_w])
 
 
 # The node functions of the last few models: they depend on the model and three settings, not on the plan, and

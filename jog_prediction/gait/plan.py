@@ -342,6 +342,12 @@ class GaitPlan:
         """Model frames of the contact points on the ground at t (e.g. "l_toe"), closed like stance_feet."""
         return tuple(f for c in self._foot_contacts(t) for f in c.frames)
 
+    def stance_contacts(self, t: float) -> tuple[tuple[FootContact, Foothold], ...]:
+        """Each foot on the ground at t with its foothold, in the order of stance_feet: what stance_feet,
+        stance_footholds and contact_positions each derive, in one pass (a problem build asks all three at
+        every node)."""
+        return tuple((c, self.foothold(c.step_index)) for c in self._foot_contacts(t))
+
     def stance_footholds(self, t: float) -> tuple[Foothold, ...]:
         """The footholds on the ground at t (closed like stance_feet), in the order of stance_feet."""
         return tuple(self.foothold(c.step_index) for c in self._foot_contacts(t))

@@ -177,6 +177,11 @@ class HumanModel:
         return "\n".join(lines)
 
     def to_urdf(self) -> str:
+        return self._urdf_text
+
+    @cached_property
+    def _urdf_text(self) -> str:
+        # written once: every sampled motion carries it and the solution cache's key hashes it (~0.015 s a write)
         from .urdf import model_to_urdf
 
         return model_to_urdf(self)
