@@ -31,7 +31,7 @@ from .reference import ReferenceStride, load_reference_stride
 from .solver.ipopt import (ProgressFn, Refinement, StrideSolution, join_steps, load_ipopt_plugin, sample_motion,
                            solve_stride)
 from .solver.nlp import prepare_derivatives
-from .solver.solution_cache import SolutionCache
+from .solver.solution_cache import SolutionCache, problem_key
 
 SUPPORTED = {"formulation": ("stride", "step"), "path": ("straight", "cw", "ccw")}
 # the one-step formulation is the thesis's straight jog (ch. 3); its curved paths are strides (ch. 5)
@@ -109,13 +109,15 @@ def _problem_for(task: JogTask, boundary: StepBoundary | None = None,
 
 def warm_up(task: JogTask) -> float:
     """Prepare, without solving, what a solve of ``task`` and of tasks with its subject and loads first builds:
-    IPOPT's plugin, the model, the node functions and their derivatives (the same for every stage's grid).
+    IPOPT's plugin, the model, the node functions, their derivatives (the same for every stage's grid) and their
+    digests.
     Returns the seconds it took. The node calls it at start-up, so that its first request pays for the solve
     alone."""
     started = time.perf_counter()
     load_ipopt_plugin()
     _, _, problem = _problem_for(task, StepBoundary("left") if task.formulation == "step" else None)
     prepare_derivatives(problem)
+    problem_key(problem)  # the node functions' digests, which the solution cache's keys hash (~0.07 s)
     return time.perf_counter() - started
 
 

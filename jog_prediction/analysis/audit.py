@@ -21,6 +21,7 @@ Decisions the solver side has to match:
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from types import MappingProxyType
@@ -133,6 +134,12 @@ def load_urdf_model(urdf: str, gravity_mps2: float | None = None) -> pin.Model:
     return model
 
 
+@functools.lru_cache(maxsize=8)
+def _audit_model(urdf: str, gravity_mps2: float | None) -> pin.Model:
+    # read, never changed, by the audits of one model's motions (a parse took ~6 ms of each)
+    return load_urdf_model(urdf, gravity_mps2)
+
+
 def dof_permutation(model: pin.Model, dof_names: Sequence[str]) -> np.ndarray:
     """``perm`` with ``x_model = x_motion[:, perm]``: the motion column of each of the model's q entries."""
     if model.nq != model.nv:
@@ -239,7 +246,7 @@ def audit_motion(
     each foot's wrench (see the module docstring).
     """
     tol = tolerances
-    model = load_urdf_model(motion.urdf, gravity_mps2)
+    model = _audit_model(motion.urdf, gravity_mps2)
     data = model.createData()
     perm = dof_permutation(model, motion.dof_names)
     Q, V, A, T = (np.asarray(x, dtype=float)[:, perm] for x in (motion.q, motion.qd, motion.qdd, motion.tau))

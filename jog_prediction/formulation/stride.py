@@ -317,10 +317,24 @@ def _mean(values: Sequence[float]) -> float:
     return total / len(values)
 
 
+# Each plan's node parameters by support state (what node_parameters depends on t through): a problem build asks
+# at every node of both groups (~220) and a sampling at every sample (~140), over a handful of support states.
+_SUPPORT_PARAMETERS: ObjectCache[dict] = ObjectCache(kept=8)
+
+
 def node_parameters(plan: GaitPlan, t: float, settings: FormulationSettings) -> np.ndarray:
     """The numbers a node's constraints depend on: foot centres, support mode, support rectangle."""
-    # plain floats: a problem build calls this at every node of both groups, a sampling at every sample
     stance = plan.stance_contacts(t)
+    known = _SUPPORT_PARAMETERS.get(plan, dict, (settings.zmp_margin_m, settings.zmp_lateral_inset_m))
+    state = tuple((c.side, c.step_index, c.points) for c, _ in stance)
+    params = known.get(state)
+    if params is None:
+        params = known[state] = _support_parameters(plan, stance, settings)
+    return params.copy()
+
+
+def _support_parameters(plan: GaitPlan, stance, settings: FormulationSettings) -> np.ndarray:
+    # plain floats where they give numpy's numbers to the bit (tiny arrays cost more than their arithmetic)
     feet = tuple(c.side for c, _ in stance)
     pos = {f: fh.point_xy(f) for c, fh in stance for f in c.frames}
     centres = {}
@@ -524,17 +538,17 @@ def _dynamic_bounds(rows: NodeRows, plan: GaitPlan, t: float,
     ub[rows.slice("strength_upper")] = -m
     ub[rows.slice("strength_lower")] = -m
     ub[rows.slice("effort_cap")] = -m
-    if plan.stance_feet(t):
+    feet = plan.stance_feet(t)
+    if feet:
         lb[rows.slice("unilateral")] = 0.0
         # In single support away from the transfers the stance foot carries the body: a load near zero
         # there made the centre of pressure (moment / F_z) swing 10 cm off the foot between two nodes.
         clear = settings.min_load_transfer_clearance_s
-        if len(plan.stance_feet(t)) == 1 and all(t < a - clear or t > b + clear
-                                                 for a, b in _periodic_intervals(plan)):
+        if len(feet) == 1 and all(t < a - clear or t > b + clear for a, b in _periodic_intervals(plan)):
             lb[rows.slice("unilateral")] = settings.single_support_min_fz_bw
         lb[rows.slice("friction")] = 0.0
         lb[rows.slice("zmp")] = 0.0
-        if len(plan.stance_feet(t)) == 2:
+        if len(feet) == 2:
             lb[rows.slice("double_support_cop")] = 0.0
     else:  # flight: the motion must need no external wrench
         band = settings.flight_wrench_band_bw
