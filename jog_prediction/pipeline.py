@@ -28,10 +28,11 @@ from .model.builder import HumanModel, Loads, Subject, build_human_model
 from .model.joints import DOF_NAMES
 from .motion import Motion, SolveSummary
 from .reference import ReferenceStride, load_reference_stride
-from .solver.ipopt import (ProgressFn, Refinement, StrideSolution, join_steps, load_ipopt_plugin, sample_motion,
-                           solve_stride)
+from .solver.ipopt import (MappedStart, ProgressFn, Refinement, StrideSolution, join_steps, load_ipopt_plugin,
+                           sample_motion, solve_stride)
 from .solver.nlp import prepare_derivatives
 from .solver.solution_cache import SolutionCache, problem_key
+from .solver.speed_start import mapped_guess
 
 SUPPORTED = {"formulation": ("stride", "step"), "path": ("straight", "cw", "ccw")}
 # the one-step formulation is the thesis's straight jog (ch. 3); its curved paths are strides (ch. 5)
@@ -234,10 +235,18 @@ def _plan_extra(plan: GaitPlan) -> dict[str, float]:
 
 def _solve(problem: StrideProblem, progress: ProgressFn | None, max_time_s: float,
            cache: SolutionCache | None) -> StrideSolution:
-    warm = None
-    if cache is not None:
-        warm = cache.load(problem) or cache.load_nearest(problem)
-    return solve_stride(problem, progress, max_wall_time_s=max_time_s, warm=warm)
+    """From this task's stored solution, or that of the same task with the nearest loads, or (a straight stride)
+    one mapped from the same task at the nearest speed (solver/speed_start.py); else from the reference."""
+    if cache is None:
+        return solve_stride(problem, progress, max_wall_time_s=max_time_s)
+    warm = cache.load(problem) or cache.load_nearest(problem)
+    if warm is not None:
+        return solve_stride(problem, progress, max_wall_time_s=max_time_s, warm=warm)
+    neighbour = cache.load_nearest_speed(problem)
+    x = None if neighbour is None else mapped_guess(problem, neighbour.deviation)
+    if x is not None:
+        return solve_stride(problem, progress, max_wall_time_s=max_time_s, mapped=MappedStart(x, neighbour.origin))
+    return solve_stride(problem, progress, max_wall_time_s=max_time_s)
 
 
 def _steps_cached_start(left: str | None, right: str | None) -> str:

@@ -189,6 +189,20 @@ class Refinement:
         return " (dynamic nodes added at t = " + ", ".join(f"{t:.3f}" for t in self.times_s) + " s)"
 
 
+@dataclass(frozen=True)
+class MappedStart:
+    """Control points ``x`` for the problem mapped from a stored solution of another task (solver/speed_start.py:
+    another speed), and what that was (``origin``). Only the last stage runs, from ``x`` with the warm options
+    and no multipliers, as a refinement without a start does; if it does not converge, the full staged solve
+    follows."""
+
+    x: np.ndarray
+    origin: str
+
+    def stage_suffix(self) -> str:
+        return f" (from the cached solution at {self.origin}, mapped)"
+
+
 def _for_cached_start(problem: StrideProblem) -> StrideProblem:
     """``problem`` as its last stage solves it from a cached solution. The Gauss-Newton effort Hessian that
     carries the staged solve from the reference lost its way there: the cw stride with a 40 lb backpack from the
@@ -217,17 +231,17 @@ def load_ipopt_plugin() -> None:
 
 def solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
                  max_wall_time_s: float | None = None, warm: WarmStart | None = None,
-                 refine: Refinement | None = None) -> StrideSolution:
+                 refine: Refinement | None = None, mapped: MappedStart | None = None) -> StrideSolution:
     """Run the stages of ``problem.settings`` (see :func:`_solve_stride`) with the heap kept (solver/heap.py)
     and one BLAS thread (solver/blas_threads.py)."""
     load_ipopt_plugin()
     with retained_heap(), single_blas_thread():
-        return _solve_stride(problem, progress, max_wall_time_s, warm, refine)
+        return _solve_stride(problem, progress, max_wall_time_s, warm, refine, mapped)
 
 
 def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
                   max_wall_time_s: float | None = None, warm: WarmStart | None = None,
-                  refine: Refinement | None = None) -> StrideSolution:
+                  refine: Refinement | None = None, mapped: MappedStart | None = None) -> StrideSolution:
     """Run the stages of ``problem.settings``, each warm-started from the one before.
 
     A stage with its own ``nodes`` runs on that time grid (the same control points): the first stages
@@ -240,9 +254,12 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
     ``refine``: only the last stage runs, on its grid with the extra dynamic nodes, from the refinement's
     solution (as from a cached one: solver/grid_transfer.py). Its ``final`` is on that grid: a start for the next
     refinement, not for the solution cache.
+
+    ``mapped``: only the last stage runs, from its control points (``MappedStart``); if it does not converge, the
+    full staged solve follows.
     """
-    if refine is not None and warm is not None:
-        raise ValueError("a refinement starts from its own solution, not from a cached one")
+    if sum(s is not None for s in (warm, refine, mapped)) > 1:
+        raise ValueError("a solve starts from one of a cached solution, a refinement and a mapped start")
     t_setup = time.perf_counter()
     budget = float(max_wall_time_s or problem.settings.max_wall_time_s)
     t_start = time.perf_counter()  # reset below: the limit counts from the first solver's set-up on
@@ -300,6 +317,10 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
             suffix = FROM_CACHE if not warm.origin else f" (from the cached solution with {warm.origin})"
             stage_list = (dataclasses.replace(stage_list[-1], name=stage_list[-1].name + suffix),)
             start = warm
+    if mapped is not None:
+        if mapped.x.size != problem.n_variables:
+            raise ValueError(f"a mapped start has {problem.n_variables} control point values, got {mapped.x.size}")
+        stage_list = (dataclasses.replace(stage_list[-1], name=stage_list[-1].name + mapped.stage_suffix()),)
     if refine is not None:
         stage_list = (dataclasses.replace(stage_list[-1], name=stage_list[-1].name + refine.stage_suffix()),)
         if refine.start is not None:
@@ -316,7 +337,9 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
     t_start = time.perf_counter()
     state["t0"] = t_start
 
-    x = problem.x0.copy() if refine is None else np.asarray(refine.x, dtype=float).copy()
+    x = problem.x0.copy()
+    if refine is not None or mapped is not None:
+        x = np.asarray((refine or mapped).x, dtype=float).copy()
     start_violation, start_mu = float("nan"), 0.0
     lam_x = np.zeros_like(x)
     lam_g_full = np.zeros(0)
@@ -368,7 +391,7 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
                 lam_x[nlp.n_ctrl_vars:] = 0.0
                 args.update(lam_x0=lam_x, lam_g0=lam_g_full[nlp.kept])
             run = inst.warm
-        elif previous_problem is not None or refine is not None:
+        elif previous_problem is not None or refine is not None or mapped is not None:
             # another time grid: no multipliers to carry, but the warm options keep IPOPT at the previous
             # solution (the cold start's bound push put the first iterate 25.6 off the new grid's rows, and
             # the final stage on 71 nodes took 107 iterations from there, 85 from the kept point)
@@ -435,16 +458,17 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
                                      time.perf_counter() - t1, float(sol["f"]), viol))
         if ok:
             completed += 1
-        if not ok and start is not None and refine is None and not (state.get("timed_out") or state.get("cancelled")):
-            # the cached start did not converge here: solve from the beginning in the time that is left
+        if (not ok and (start is not None or mapped is not None) and refine is None
+                and not (state.get("timed_out") or state.get("cancelled"))):
+            # the cached or mapped start did not converge here: solve from the beginning in the time that is left
             left = budget - (time.perf_counter() - t_start)
             inst = nlp = run = cb = None
             held.clear()  # the full solve builds its own
             full = solve_stride(problem, progress, max_wall_time_s=max(left, 1e-3))
             extra = {**full.summary.extra, "cached_start": f"failed ({status}); solved from the reference"}
             return dataclasses.replace(full, summary=dataclasses.replace(
-                full.summary, stages=(stages[-1], *full.summary.stages), extra=extra,
-                iterations=full.summary.iterations + stages[-1].iterations,
+                full.summary, stages=(*stages, *full.summary.stages), extra=extra,  # a mapped start's continuation too
+                iterations=full.summary.iterations + sum(st.iterations for st in stages),
                 wall_time_s=time.perf_counter() - t_setup))
         if not ok:
             if state.get("timed_out") or status == "Maximum_WallTime_Exceeded":
@@ -472,7 +496,8 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
         n_variables=int(problem.n_variables),
         n_constraints=inst.ng,
         extra={"setup_s": setup_s, "nodes": int(len(inst.problem.node_times)), "nlp_variables": int(inst.nlp.nx),
-               "cached_start": "used" if start is not None else "none",
+               "cached_start": "used" if start is not None or mapped is not None else "none",
+               **({"cached_start_mapped_from": mapped.origin} if mapped is not None else {}),
                **({"cached_start_violation": start_violation,
                    "cached_start_mu_init": start_mu or dict(problem.settings.ipopt_warm_start).get("mu_init", 0.1)}
                   if start is not None else {})},

@@ -31,6 +31,7 @@ import numpy as np
 
 from ..formulation.stride import StrideProblem
 from ..object_cache import ObjectCache
+from .speed_start import mappable, reference_deviation
 
 FORMAT = 2  # bump when the stored arrays change meaning
 
@@ -101,6 +102,42 @@ def structure_key(problem: StrideProblem) -> str:
     return h.hexdigest()[:32]
 
 
+def speed_family_key(problem: StrideProblem) -> str:
+    """A hash of the problem without its speed: equal keys, the same model, settings, gait, path and spline, so
+    one's motion maps onto the other at the same stride phase (solver/speed_start.py). The speed, step length,
+    stride time, footholds and time grid may differ."""
+    h = hashlib.sha256()
+    settings = dataclasses.replace(problem.settings, max_wall_time_s=0.0, cached_start_effort_hessian="",
+                                   cached_start_max_iter=0, cached_start_mu_init=0.0,
+                                   cached_start_near_violation=0.0)
+    plan = problem.plan
+    same = (plan.gait, plan.formulation, plan.path, plan.stature_m, plan.contact_pattern, plan.heading_rad,
+            plan.foot_layout, plan.radius_m, plan.foot_point, plan.start_s)
+    for part in (f"format {FORMAT}", problem.human.to_urdf(), repr(same), repr(settings),
+                 repr(problem.tracked.tolist()), repr(problem.tracking_reference.shape)):
+        h.update(part.encode())
+        h.update(b"\0")
+    for group in problem.groups:
+        h.update(f"{group.name} {group.rows.blocks}".encode())
+    if problem.boundary is not None:
+        h.update(problem.boundary.key())
+    return h.hexdigest()[:32]
+
+
+@dataclass(frozen=True)
+class SpeedNeighbour:
+    """A stored solution of the same problem at another speed: its deviation from its tracking reference
+    (solver/speed_start.py) and what it was."""
+
+    deviation: np.ndarray
+    speed_mps: float
+    step_length_m: float
+
+    @property
+    def origin(self) -> str:
+        return f"{self.speed_mps:g} m/s, step length {self.step_length_m:.4g} m"
+
+
 def _loads(problem: StrideProblem) -> np.ndarray:
     return np.array([problem.human.loads.backpack_kg, problem.human.loads.left_hand_kg])
 
@@ -125,9 +162,14 @@ class SolutionCache:
         path = self._path(problem)
         fd, tmp = tempfile.mkstemp(dir=self.root, suffix=".npz.tmp")
         try:
+            mapped = {}
+            if mappable(problem) and warm.x.size >= problem.n_variables:  # what a stride at another speed starts from
+                mapped = dict(family=np.array(speed_family_key(problem)),
+                              speed=np.array([problem.plan.speed_mps, problem.plan.step_length_m]),
+                              deviation=reference_deviation(problem, warm.x))
             with os.fdopen(fd, "wb") as fh:
                 np.savez(fh, x=warm.x, lam_x=warm.lam_x, lam_g=warm.lam_g,
-                         structure=np.array(structure_key(problem)), loads_kg=_loads(problem))
+                         structure=np.array(structure_key(problem)), loads_kg=_loads(problem), **mapped)
             os.replace(tmp, path)
         except BaseException:
             if os.path.exists(tmp):
@@ -152,4 +194,27 @@ class SolutionCache:
                                          origin=f"backpack {other[0]:g} kg, left hand {other[1]:g} kg")
             except (OSError, KeyError, ValueError):
                 continue  # unreadable or of an older format: not a start
+        return best
+
+    def load_nearest_speed(self, problem: StrideProblem) -> SpeedNeighbour | None:
+        """The stored solution of the same straight stride at the nearest other speed (then step length), or None
+        (solver/speed_start.py)."""
+        if not mappable(problem):
+            return None
+        want = speed_family_key(problem)
+        here = np.array([problem.plan.speed_mps, problem.plan.step_length_m])
+        best, best_d = None, (np.inf, np.inf)
+        for path in sorted(self.root.glob("stride_*.npz")):
+            try:
+                with np.load(path) as data:
+                    if "family" not in data.files or str(data["family"]) != want:
+                        continue  # another problem, or stored before speed starts existed
+                    speed = np.array(data["speed"], dtype=float)
+                    d = (abs(float(speed[0] - here[0])), abs(float(speed[1] - here[1])))
+                    if d < best_d:
+                        best_d = d
+                        best = SpeedNeighbour(np.array(data["deviation"], dtype=float), float(speed[0]),
+                                              float(speed[1]))
+            except (OSError, KeyError, ValueError):
+                continue  # unreadable: not a start
         return best
