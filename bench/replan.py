@@ -9,7 +9,8 @@ stride first from the reference (the cold solve, cache empty), then the loaded o
 
 - load +10 %: the loaded task with a backpack 10 % heavier;
 - speed +10 %: the unloaded task 10 % faster (its step length, left null, follows from thesis eq. 4.1 again).
-  Its problem has another time grid, so no stored solution is its start: it is solved from the reference.
+  Its problem has another time grid, so it starts from the unloaded solution mapped onto its speed at the same
+  stride phase (solver/speed_start.py): its last stage alone.
 
 Each line: the wall time of the solve (``solve_time_s``: set-up included; what the node reports), IPOPT's
 iterations, whether the cached start was used, the objective and whether the physics audit passed (the

@@ -507,8 +507,10 @@ def test_the_thesis_task_succeeds_through_the_node_into_a_bag(solved, tmp_path):
 def test_real_solve_reports_progress_and_the_time_limit(graph_factory):
     """A real solve through predict(): accepted -> progress... -> failed with IPOPT's time-limit reason."""
     g = graph_factory()
-    # the thesis-size problem at another speed: no cached solution of it or of a task with its structure, so it
-    # solves from the reference (the thesis task's cached solution re-converged in 1 iteration, under 2 s)
+    # the thesis-size problem at another speed: no cached solution of it or of a task with its structure, so its
+    # last stage starts from the thesis task's solution mapped onto 2.1 m/s (solver/speed_start.py), or the staged
+    # solve from the reference: ~100 iterations or more either way (the thesis task's own cached solution
+    # re-converged in 1 iteration, under 2 s)
     g.task({"id": "limited", "speed_mps": 2.1, "solver": {"max_time_s": 2}})
     g.lines.event("accepted", "limited", 10)
     prog = g.lines.event("progress", "limited", 30)["status"]

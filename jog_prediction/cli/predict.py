@@ -58,12 +58,14 @@ def main(argv: list[str] | None = None) -> int:
     result = predict(task, progress, cache=not args.no_cache)
     cached = result.summary.extra.get("cached_start", "none")
     if cached == "used":
-        # of this task, or of the same problem with other loads (the stage's name says which)
+        # of this task, of the same problem with other loads (the stage's name says which), or of the same task at
+        # another speed (mapped: solver/speed_start.py)
         extra = result.summary.extra
         near = (f": its largest row violation on this task {extra['cached_start_violation']:.3g}, IPOPT's mu_init "
                 f"{extra['cached_start_mu_init']:g}" if "cached_start_violation" in extra else "")
-        print(f"jog-predict: started from a cached solution{near} (--no-cache solves from the reference)",
-              file=sys.stderr)
+        what = (f"the cached solution at {extra['cached_start_mapped_from']}, mapped onto {task.speed_mps:g} m/s"
+                if "cached_start_mapped_from" in extra else "a cached solution")
+        print(f"jog-predict: started from {what}{near} (--no-cache solves from the reference)", file=sys.stderr)
     elif "failed the audit" in cached:
         print(f"jog-predict: started from a cached solution, but {cached}", file=sys.stderr)
     elif "failed" in cached:

@@ -11,9 +11,12 @@ A task not solved before but differing from a stored one only in its loads (back
 studies) starts the same way from the stored solution with the nearest loads (``load_nearest``): the
 variables, rows and time grid are the same, only the masses differ. (From the unloaded thesis task the 40 lb
 backpack's last stage converges in 63 iterations, a 10 % heavier one from the 40 lb solution in 9: a start that
-nearly holds its task's rows runs with a small barrier parameter, solver/ipopt.py. A 10 % faster speed moves the
-time grid: a start mapped from the 2 m/s solution converged in 70-81 iterations, against 378 from the reference,
-but to motions that fail the audit (session 14), so other changes start fresh.)
+nearly holds its task's rows runs with a small barrier parameter, solver/ipopt.py.)
+
+A straight stride differing from stored ones only in its speed (or step length) starts from the one at the nearest
+speed (``load_nearest_speed``): another speed is another NLP (time grid, footholds), so what is stored for it is
+the solution's deviation from its tracking reference, which solver/speed_start.py carries onto the new speed's
+reference at the same stride phase.
 
 Where: ``$JOG_PREDICTION_CACHE/solutions`` (default ``~/.cache/jog_prediction/solutions``), one ``.npz`` per
 key, written to a temporary name and renamed (concurrent solves never read half a file).
@@ -53,13 +56,16 @@ def cache_root() -> Path:
     return Path(root) / "solutions"
 
 
+def _what_it_solves(problem: StrideProblem):
+    """The problem's settings without how a solve runs: the time limit and the cached start's own options."""
+    return dataclasses.replace(problem.settings, max_wall_time_s=0.0, cached_start_effort_hessian="",
+                               cached_start_max_iter=0, cached_start_mu_init=0.0, cached_start_near_violation=0.0)
+
+
 def problem_key(problem: StrideProblem) -> str:
     """A hash of what makes the problem: equal keys, equal NLPs."""
     h = hashlib.sha256()
-    # how a solve runs, not what it solves: the time limit and the cached start's own options
-    settings = dataclasses.replace(problem.settings, max_wall_time_s=0.0, cached_start_effort_hessian="",
-                                   cached_start_max_iter=0, cached_start_mu_init=0.0,
-                                   cached_start_near_violation=0.0)
+    settings = _what_it_solves(problem)
     for part in (f"format {FORMAT}", problem.human.to_urdf(), repr(problem.plan), repr(settings)):
         h.update(part.encode())
         h.update(b"\0")
@@ -85,10 +91,7 @@ def structure_key(problem: StrideProblem) -> str:
     """A hash of the problem without its loads: equal keys, the same variables, rows and time grid (the
     subject, plan, settings, reference and bounds equal), so one's solution is a start for the other."""
     h = hashlib.sha256()
-    # how a solve runs, not what it solves: the time limit and the cached start's own options
-    settings = dataclasses.replace(problem.settings, max_wall_time_s=0.0, cached_start_effort_hessian="",
-                                   cached_start_max_iter=0, cached_start_mu_init=0.0,
-                                   cached_start_near_violation=0.0)
+    settings = _what_it_solves(problem)
     for part in (f"format {FORMAT}", repr(problem.human.subject), repr(problem.human.dof_names), repr(problem.plan),
                  repr(settings)):
         h.update(part.encode())
@@ -107,9 +110,7 @@ def speed_family_key(problem: StrideProblem) -> str:
     one's motion maps onto the other at the same stride phase (solver/speed_start.py). The speed, step length,
     stride time, footholds and time grid may differ."""
     h = hashlib.sha256()
-    settings = dataclasses.replace(problem.settings, max_wall_time_s=0.0, cached_start_effort_hessian="",
-                                   cached_start_max_iter=0, cached_start_mu_init=0.0,
-                                   cached_start_near_violation=0.0)
+    settings = _what_it_solves(problem)
     plan = problem.plan
     same = (plan.gait, plan.formulation, plan.path, plan.stature_m, plan.contact_pattern, plan.heading_rad,
             plan.foot_layout, plan.radius_m, plan.foot_point, plan.start_s)
