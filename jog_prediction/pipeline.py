@@ -108,10 +108,10 @@ def _problem_for(task: JogTask, boundary: StepBoundary | None = None,
     return human, plan, problem
 
 
-def warm_up(task: JogTask) -> float:
+def warm_up(task: JogTask, cache: SolutionCache | None | bool = True) -> float:
     """Prepare, without solving, what a solve of ``task`` and of tasks with its subject and loads first builds:
     IPOPT's plugin, the model, the node functions, their derivatives (the same for every stage's grid) and their
-    digests.
+    digests; and the index of the solution cache's files (``cache`` as in ``predict``).
     Returns the seconds it took. The node calls it at start-up, so that its first request pays for the solve
     alone."""
     started = time.perf_counter()
@@ -119,6 +119,8 @@ def warm_up(task: JogTask) -> float:
     _, _, problem = _problem_for(task, StepBoundary("left") if task.formulation == "step" else None)
     prepare_derivatives(problem)
     problem_key(problem)  # the node functions' digests, which the solution cache's keys hash (~0.07 s)
+    if cache is not None and cache is not False:
+        (SolutionCache() if cache is True else cache).index()  # ~0.5 ms a stored file, once per process
     return time.perf_counter() - started
 
 

@@ -90,6 +90,36 @@ def test_a_task_with_other_loads_starts_from_the_nearest_stored_loads(base, tmp_
     assert cache.load_nearest(target) is not None
 
 
+
+def test_the_look_ups_read_each_stored_file_once_and_follow_its_changes(base, tmp_path, monkeypatch):
+    from jog_prediction.solver import solution_cache
+
+    read = []
+    real = solution_cache._read_header
+    monkeypatch.setattr(solution_cache, "_read_header", lambda path: read.append(path) or real(path))
+    cache = SolutionCache(tmp_path)
+    rng = np.random.default_rng(3)
+    first, second = (WarmStart(rng.normal(size=12), rng.normal(size=12), rng.normal(size=30)) for _ in range(2))
+    cache.store(base, first)
+    heavy_path = cache.store(_problem(backpack_kg=36.29), first)
+    target = _problem(backpack_kg=30.0)
+    assert SolutionCache(tmp_path).index() == 2 and len(read) == 2  # what the node's warm-up reads
+    assert "36.29" in cache.load_nearest(target).origin and len(read) == 2
+    for _ in range(3):  # later look-ups, of either kind and by other instances, list and stat only
+        SolutionCache(tmp_path).load_nearest(target)
+        SolutionCache(tmp_path).load_nearest_speed(_problem(speed_mps=2.2))
+    assert len(read) == 2
+    heavy_path.unlink()  # a removed file is no longer a start
+    assert cache.load_nearest(target).origin == "backpack 0 kg, left hand 0 kg" and len(read) == 2
+    cache.store(base, second)  # stored again: read again, and its new point is the one returned
+    np.testing.assert_array_equal(cache.load_nearest(target).x, second.x)
+    assert len(read) == 3
+    # a file gone after its header was read gives way to the next nearest
+    listed = cache._headers()
+    gone = dataclasses.replace(listed[0][1], loads_kg=(30.0, 0.0))
+    monkeypatch.setattr(SolutionCache, "_headers", lambda self: listed + [(tmp_path / "stride_gone.npz", gone)])
+    np.testing.assert_array_equal(cache.load_nearest(target).x, second.x)
+
 @pytest.mark.parametrize("first_start", ["used", "none"])
 def test_a_cached_start_whose_motion_fails_the_audit_is_solved_again_from_the_reference(monkeypatch, tmp_path,
                                                                                       first_start):

@@ -19,7 +19,8 @@ the solution's deviation from its tracking reference, which solver/speed_start.p
 reference at the same stride phase.
 
 Where: ``$JOG_PREDICTION_CACHE/solutions`` (default ``~/.cache/jog_prediction/solutions``), one ``.npz`` per
-key, written to a temporary name and renamed (concurrent solves never read half a file).
+key, written to a temporary name and renamed (concurrent solves never read half a file). The look-ups compare
+the files' headers (structure, loads, speed family and speed), which a process reads once per file version.
 """
 from __future__ import annotations
 
@@ -27,6 +28,8 @@ import dataclasses
 import hashlib
 import os
 import tempfile
+import threading
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -155,7 +158,7 @@ class SolutionCache:
         try:
             with np.load(path) as data:
                 return WarmStart(np.array(data["x"]), np.array(data["lam_x"]), np.array(data["lam_g"]))
-        except (OSError, KeyError, ValueError):
+        except _UNREADABLE:
             return None  # none stored, or unreadable: solve from the start
 
     def store(self, problem: StrideProblem, warm: WarmStart) -> Path:
@@ -178,24 +181,48 @@ class SolutionCache:
             raise
         return path
 
+    def index(self) -> int:
+        """Read the headers of the files stored since the last look-up now (the node does at warm-up, so that
+        its first re-plan does not); returns how many files are starts."""
+        return len(self._headers())
+
+    def _headers(self) -> list[tuple[Path, _Header]]:
+        """Each stored file's header, read once per file version: a look-up then costs a directory listing and a
+        stat per file, not a zip read (0.3 ms each, twice per solve: a study's cache of thousands of tasks would
+        have cost the node's re-plans seconds)."""
+        try:
+            entries = [e for e in os.scandir(self.root) if e.name.startswith("stride_") and e.name.endswith(".npz")]
+        except OSError:
+            return []  # no cache yet
+        with _HEADERS_LOCK:
+            known = _HEADERS.setdefault(str(self.root.absolute()), {})
+            now: dict[str, tuple[tuple[int, ...], _Header | None]] = {}
+            for entry in sorted(entries, key=lambda e: e.name):
+                try:
+                    st = entry.stat()
+                except OSError:
+                    continue  # removed since the listing
+                # a store replaces the file by a new one (os.replace): another inode and times
+                stamp = (st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns)
+                old = known.get(entry.name)
+                now[entry.name] = old if old is not None and old[0] == stamp else (stamp, _read_header(entry.path))
+            known.clear()
+            known.update(now)
+        return [(self.root / name, header) for name, (_, header) in now.items() if header is not None]
+
     def load_nearest(self, problem: StrideProblem) -> WarmStart | None:
         """The stored solution of the same problem with the nearest loads (sum of |mass differences|), or None."""
         want, loads = structure_key(problem), _loads(problem)
-        best, best_d = None, np.inf
-        for path in sorted(self.root.glob("stride_*.npz")):
+        near = sorted((float(np.abs(np.asarray(h.loads_kg) - loads).sum()), str(path), h.loads_kg)
+                      for path, h in self._headers() if h.structure == want and h.loads_kg is not None)
+        for _, path, other in near:
             try:
                 with np.load(path) as data:
-                    if str(data["structure"]) != want:
-                        continue
-                    other = np.array(data["loads_kg"], dtype=float)
-                    d = float(np.abs(other - loads).sum())
-                    if d < best_d:
-                        best_d = d
-                        best = WarmStart(np.array(data["x"]), np.array(data["lam_x"]), np.array(data["lam_g"]),
-                                         origin=f"backpack {other[0]:g} kg, left hand {other[1]:g} kg")
-            except (OSError, KeyError, ValueError):
-                continue  # unreadable or of an older format: not a start
-        return best
+                    return WarmStart(np.array(data["x"]), np.array(data["lam_x"]), np.array(data["lam_g"]),
+                                     origin=f"backpack {other[0]:g} kg, left hand {other[1]:g} kg")
+            except _UNREADABLE:
+                continue  # removed or damaged since its header was read: the next nearest
+        return None
 
     def load_nearest_speed(self, problem: StrideProblem) -> SpeedNeighbour | None:
         """The stored solution of the same straight stride at the nearest other speed (then step length), or None
@@ -203,19 +230,43 @@ class SolutionCache:
         if not mappable(problem):
             return None
         want = speed_family_key(problem)
-        here = np.array([problem.plan.speed_mps, problem.plan.step_length_m])
-        best, best_d = None, (np.inf, np.inf)
-        for path in sorted(self.root.glob("stride_*.npz")):
+        here = (problem.plan.speed_mps, problem.plan.step_length_m)
+        near = sorted((abs(h.speed[0] - here[0]), abs(h.speed[1] - here[1]), str(path), h.speed)
+                      for path, h in self._headers() if h.family == want and h.speed is not None)
+        for *_, path, speed in near:
             try:
                 with np.load(path) as data:
-                    if "family" not in data.files or str(data["family"]) != want:
-                        continue  # another problem, or stored before speed starts existed
-                    speed = np.array(data["speed"], dtype=float)
-                    d = (abs(float(speed[0] - here[0])), abs(float(speed[1] - here[1])))
-                    if d < best_d:
-                        best_d = d
-                        best = SpeedNeighbour(np.array(data["deviation"], dtype=float), float(speed[0]),
-                                              float(speed[1]))
-            except (OSError, KeyError, ValueError):
-                continue  # unreadable: not a start
-        return best
+                    return SpeedNeighbour(np.array(data["deviation"], dtype=float), speed[0], speed[1])
+            except _UNREADABLE:
+                continue
+        return None
+
+
+@dataclass(frozen=True)
+class _Header:
+    """What the look-ups compare a stored file by (None: not in that file, e.g. stored by an older format)."""
+
+    structure: str | None
+    loads_kg: tuple[float, float] | None
+    family: str | None
+    speed: tuple[float, float] | None  # speed (m/s), step length (m)
+
+
+_UNREADABLE = (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile)
+# cache directory -> file name -> (stat stamp, header or None for an unreadable file); per process, shared by every
+# SolutionCache of a directory (the pipeline makes one per task)
+_HEADERS: dict[str, dict[str, tuple[tuple[int, ...], _Header | None]]] = {}
+_HEADERS_LOCK = threading.Lock()
+
+
+def _read_header(path: str) -> _Header | None:
+    def pair(data, name):
+        return tuple(float(v) for v in np.asarray(data[name], dtype=float)[:2]) if name in data.files else None
+
+    try:
+        with np.load(path) as data:
+            files = data.files
+            return _Header(str(data["structure"]) if "structure" in files else None, pair(data, "loads_kg"),
+                           str(data["family"]) if "family" in files else None, pair(data, "speed"))
+    except _UNREADABLE:
+        return None  # not a start
