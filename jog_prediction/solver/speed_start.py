@@ -9,8 +9,9 @@ the spline with the stride's continuity (the same fit as the reference's initial
 
 From it the last stage runs alone, with the warm options and no multipliers (solver/ipopt.py ``MappedStart``):
 the 2.2 m/s stride from the 2 m/s solution took 124 iterations (113 s) and passed the audit, against 554 (461 s)
-for the staged solve from the reference (session 20; docs/formulation.md, "Speed (session 20)"). A start that does not converge gives way to the
-staged solve, and one whose motion fails the audit to the solve from the reference (pipeline.predict), as a
+for the staged solve from the reference (session 20; docs/formulation.md, "Speed (session 20)"); 1.8 m/s took 69
+and passed; 2.4 m/s (+20 %), from 2 or 2.2 m/s, converged to motions that overload the right ankle's inversion and
+fail the audit (session 21). A start that does not converge gives way to the staged solve, and one whose motion fails the audit to the solve from the reference (pipeline.predict), as a
 cached start does. Only straight strides: on a curve the deviation of the pelvis's world position does not
 follow the turn, and a step's problem depends on the other step's solution.
 """
