@@ -108,6 +108,13 @@ def _problem_for(task: JogTask, boundary: StepBoundary | None = None,
     return human, plan, problem
 
 
+def _cache_of(cache: SolutionCache | None | bool) -> SolutionCache | None:
+    """True: the default place; False or None: no cache."""
+    if cache is True:
+        return SolutionCache()
+    return None if cache is False else cache
+
+
 def warm_up(task: JogTask, cache: SolutionCache | None | bool = True) -> float:
     """Prepare, without solving, what a solve of ``task`` and of tasks with its subject and loads first builds:
     IPOPT's plugin, the model, the node functions, their derivatives (the same for every stage's grid) and their
@@ -119,8 +126,9 @@ def warm_up(task: JogTask, cache: SolutionCache | None | bool = True) -> float:
     _, _, problem = _problem_for(task, StepBoundary("left") if task.formulation == "step" else None)
     prepare_derivatives(problem)
     problem_key(problem)  # the node functions' digests, which the solution cache's keys hash (~0.07 s)
-    if cache is not None and cache is not False:
-        (SolutionCache() if cache is True else cache).index()  # ~0.5 ms a stored file, once per process
+    cache = _cache_of(cache)
+    if cache is not None:
+        cache.index()  # ~0.5 ms a stored file, once per process
     return time.perf_counter() - started
 
 
@@ -131,10 +139,7 @@ def predict(task: JogTask, progress: ProgressFn | None = None, sample_rate_hz: f
     ``cache``: where earlier solutions are kept (True: the default place, ``solver/solution_cache.py``;
     False/None: none). A task solved before starts its last stage from that solution; a solution that
     passes the audit is stored."""
-    if cache is True:
-        cache = SolutionCache()
-    elif cache is False:
-        cache = None
+    cache = _cache_of(cache)
     started = time.perf_counter()
     for field_name, allowed in SUPPORTED.items():
         value = getattr(task, field_name)

@@ -32,6 +32,7 @@ import threading
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, Callable, Iterable, Sequence, TypeVar
 
 import numpy as np
 
@@ -65,20 +66,28 @@ def _what_it_solves(problem: StrideProblem):
                                cached_start_max_iter=0, cached_start_mu_init=0.0, cached_start_near_violation=0.0)
 
 
-def problem_key(problem: StrideProblem) -> str:
-    """A hash of what makes the problem: equal keys, equal NLPs."""
+def _hash(texts: Sequence[str], blobs: Iterable[bytes]) -> str:
+    """The keys' digest: the format and each text, each closed by a NUL, then the binary parts."""
     h = hashlib.sha256()
-    settings = _what_it_solves(problem)
-    for part in (f"format {FORMAT}", problem.human.to_urdf(), repr(problem.plan), repr(settings)):
+    for part in (f"format {FORMAT}", *texts):
         h.update(part.encode())
         h.update(b"\0")
-    for arr in (problem.tracking_reference, problem.tracking_times, problem.x0, problem.lbx, problem.ubx):
-        h.update(np.ascontiguousarray(arr, dtype=float).tobytes())
-    for group in problem.groups:
-        h.update(_function_digest(group.function))
-    if problem.boundary is not None:  # a step: which one, and the right step's junction states
-        h.update(problem.boundary.key())
+    for blob in blobs:
+        h.update(blob)
     return h.hexdigest()[:32]
+
+
+def _arrays(problem: StrideProblem) -> list[bytes]:
+    return [np.ascontiguousarray(arr, dtype=float).tobytes()
+            for arr in (problem.tracking_reference, problem.tracking_times, problem.x0, problem.lbx, problem.ubx)]
+
+
+def problem_key(problem: StrideProblem) -> str:
+    """A hash of what makes the problem: equal keys, equal NLPs."""
+    return _hash((problem.human.to_urdf(), repr(problem.plan), repr(_what_it_solves(problem))),
+                 [*_arrays(problem), *(_function_digest(group.function) for group in problem.groups),
+                  # a step: which one, and the right step's junction states
+                  *([problem.boundary.key()] if problem.boundary is not None else [])])
 
 
 # Serialising a node function took ~0.01-0.025 s, twice per group and task (look-up and store) while a request
@@ -93,39 +102,25 @@ def _function_digest(function) -> bytes:
 def structure_key(problem: StrideProblem) -> str:
     """A hash of the problem without its loads: equal keys, the same variables, rows and time grid (the
     subject, plan, settings, reference and bounds equal), so one's solution is a start for the other."""
-    h = hashlib.sha256()
-    settings = _what_it_solves(problem)
-    for part in (f"format {FORMAT}", repr(problem.human.subject), repr(problem.human.dof_names), repr(problem.plan),
-                 repr(settings)):
-        h.update(part.encode())
-        h.update(b"\0")
-    for arr in (problem.tracking_reference, problem.tracking_times, problem.x0, problem.lbx, problem.ubx):
-        h.update(np.ascontiguousarray(arr, dtype=float).tobytes())
-    for group in problem.groups:
-        h.update(f"{group.name} {group.rows.blocks} {group.times.size}".encode())
-    if problem.boundary is not None:  # which step; the right step's junction states change with the loads
-        h.update(problem.boundary.step.encode())
-    return h.hexdigest()[:32]
+    return _hash((repr(problem.human.subject), repr(problem.human.dof_names), repr(problem.plan),
+                  repr(_what_it_solves(problem))),
+                 [*_arrays(problem),
+                  *(f"{group.name} {group.rows.blocks} {group.times.size}".encode() for group in problem.groups),
+                  # which step; the right step's junction states change with the loads
+                  *([problem.boundary.step.encode()] if problem.boundary is not None else [])])
 
 
 def speed_family_key(problem: StrideProblem) -> str:
     """A hash of the problem without its speed: equal keys, the same model, settings, gait, path and spline, so
     one's motion maps onto the other at the same stride phase (solver/speed_start.py). The speed, step length,
     stride time, footholds and time grid may differ."""
-    h = hashlib.sha256()
-    settings = _what_it_solves(problem)
     plan = problem.plan
     same = (plan.gait, plan.formulation, plan.path, plan.stature_m, plan.contact_pattern, plan.heading_rad,
             plan.foot_layout, plan.radius_m, plan.foot_point, plan.start_s)
-    for part in (f"format {FORMAT}", problem.human.to_urdf(), repr(same), repr(settings),
-                 repr(problem.tracked.tolist()), repr(problem.tracking_reference.shape)):
-        h.update(part.encode())
-        h.update(b"\0")
-    for group in problem.groups:
-        h.update(f"{group.name} {group.rows.blocks}".encode())
-    if problem.boundary is not None:
-        h.update(problem.boundary.key())
-    return h.hexdigest()[:32]
+    return _hash((problem.human.to_urdf(), repr(same), repr(_what_it_solves(problem)),
+                  repr(problem.tracked.tolist()), repr(problem.tracking_reference.shape)),
+                 [*(f"{group.name} {group.rows.blocks}".encode() for group in problem.groups),
+                  *([problem.boundary.key()] if problem.boundary is not None else [])])
 
 
 @dataclass(frozen=True)
@@ -215,14 +210,9 @@ class SolutionCache:
         want, loads = structure_key(problem), _loads(problem)
         near = sorted((float(np.abs(np.asarray(h.loads_kg) - loads).sum()), str(path), h.loads_kg)
                       for path, h in self._headers() if h.structure == want and h.loads_kg is not None)
-        for _, path, other in near:
-            try:
-                with np.load(path) as data:
-                    return WarmStart(np.array(data["x"]), np.array(data["lam_x"]), np.array(data["lam_g"]),
-                                     origin=f"backpack {other[0]:g} kg, left hand {other[1]:g} kg")
-            except _UNREADABLE:
-                continue  # removed or damaged since its header was read: the next nearest
-        return None
+        return _first_readable(((path, other) for _, path, other in near), lambda data, other: WarmStart(
+            np.array(data["x"]), np.array(data["lam_x"]), np.array(data["lam_g"]),
+            origin=f"backpack {other[0]:g} kg, left hand {other[1]:g} kg"))
 
     def load_nearest_speed(self, problem: StrideProblem) -> SpeedNeighbour | None:
         """The stored solution of the same straight stride at the nearest other speed (then step length), or None
@@ -233,13 +223,23 @@ class SolutionCache:
         here = (problem.plan.speed_mps, problem.plan.step_length_m)
         near = sorted((abs(h.speed[0] - here[0]), abs(h.speed[1] - here[1]), str(path), h.speed)
                       for path, h in self._headers() if h.family == want and h.speed is not None)
-        for *_, path, speed in near:
-            try:
-                with np.load(path) as data:
-                    return SpeedNeighbour(np.array(data["deviation"], dtype=float), speed[0], speed[1])
-            except _UNREADABLE:
-                continue
-        return None
+        return _first_readable(((path, speed) for *_, path, speed in near), lambda data, speed: SpeedNeighbour(
+            np.array(data["deviation"], dtype=float), speed[0], speed[1]))
+
+
+T = TypeVar("T")
+
+
+def _first_readable(candidates: Iterable[tuple[str, Any]], read: Callable[[Any, Any], T]) -> T | None:
+    """``read(file's arrays, what its header said)`` of the first candidate file, nearest first, that can still be
+    read (removed or damaged since its header was read: the next one)."""
+    for path, header_value in candidates:
+        try:
+            with np.load(path) as data:
+                return read(data, header_value)
+        except _UNREADABLE:
+            continue
+    return None
 
 
 @dataclass(frozen=True)
