@@ -1063,9 +1063,12 @@ def test_a_start_from_a_cached_solution_uses_its_own_effort_hessian_and_iteratio
     assert dict(capped.settings.ipopt)["max_iter"] == 7
     # the rest of the problem is the same: the cached point fits it
     assert StrideNLP(cached).nx == StrideNLP(gn).nx and cached.x0 is gn.x0
-    # the dynamic group's effort curvature: J'J in numpy for the staged solve, the SX Hessian's for a cached start
-    assert any(gr.numeric_gauss_newton for gr in StrideNLP(gn).groups)
-    assert not any(gr.numeric_gauss_newton for gr in StrideNLP(cached).groups)
+    # the dynamic group's effort curvature: J'J alone for the staged solve, with the torques' second derivatives for
+    # a cached start; both from the one shared node Hessian function (solver/nlp.py _NodeFunctions)
+    gn_groups, cached_groups = StrideNLP(gn).groups, StrideNLP(cached).groups
+    assert [gr.gauss_newton_effort for gr in gn_groups if gr.numeric_effort] == [True]
+    assert [gr.gauss_newton_effort for gr in cached_groups if gr.numeric_effort] == [False]
+    assert all(a.node_functions is b.node_functions for a, b in zip(gn_groups, cached_groups) if a.numeric_effort)
     cfg = yaml.safe_load(config_path("solver.yaml").read_text())
     for key, bad, match in (("cached_start_effort_hessian", "newton", "cached_start_effort_hessian"),
                             ("cached_start_max_iter", 0, "cached_start_max_iter"),

@@ -112,26 +112,36 @@ class _NodeFunctions:
         jac_all = ca.jacobian(ca.vertcat(g, tau_n), zw)
         jac, jt = jac_all[:R, :], jac_all[R:, :]
         jac_out = [jac, ca.densify(2.0 * ca.mtimes(jt.T, tau_n))]  # the effort's gradient
-        # The effort's Gauss-Newton curvature 2 sig J'J (the torques' own second derivatives left out: positive
-        # semi-definite; config/solver.yaml, effort_hessian; the constraints' curvature stays exact). For a
-        # group with lifted variables it is formed in hess_lag from the torque Jacobian J with numpy's batched
-        # matrix product: as SX, J'J was 806 k of the dynamic node Hessian's 1.18 M instructions.
-        self.numeric_gauss_newton = bool(gauss_newton_effort and nw and tau_n.numel())
+        # The effort's curvature, sig * (2 J'J + 2 sum_i tau_i Hess(tau_i)) with J the normalised torques'
+        # Jacobian. For a group with lifted variables both parts are formed outside the SX Hessian, which is of
+        # lam'g + mu'tau with mu an input: 2 sig J'J in hess_lag with numpy's batched matrix product (as SX it was
+        # 806 k of the dynamic node Hessian's 1.18 M instructions), and the torques' own second derivatives
+        # through mu = 2 sig tau (the exact effort Hessian), or mu = 0 (the Gauss-Newton one: config/solver.yaml,
+        # effort_hessian; positive semi-definite, the constraints' curvature exact). The torques are rows of g
+        # already (strength_torque, torque limits), so mu costs the SX Hessian ~0.04 % more instructions; the
+        # exact effort Hessian as SX (sig * effort in the Lagrangian) took 1.04 M against 382 k, and its build
+        # 1.1 s against 0.6 s (session 22). With mu = 0 the values are the plain lam'g Hessian's to the bit, so
+        # both effort Hessians share this one function.
+        self.numeric_effort = bool(nw and tau_n.numel())
         self.n_tau, self.jt_flat, self.hess_flat = 0, None, None
-        if self.numeric_gauss_newton:
-            jac_out.append(jt)
+        if self.numeric_effort:
+            jac_out += [jt, tau_n]
             self.n_tau = int(tau_n.numel())
             jr, jc = (np.asarray(v) for v in jt.sparsity().get_triplet())
-            hess = ca.hessian(ca.dot(lam, g), zw)[0]
+            mu = ca.SX.sym("mu", self.n_tau)
+            hess = ca.hessian(ca.dot(lam, g) + ca.dot(mu, tau_n), zw)[0]
+            curvature_in = mu
         elif gauss_newton_effort:
             hess = ca.hessian(ca.dot(lam, g), zw)[0] + 2.0 * sig * ca.mtimes(jt.T, jt)
+            curvature_in = sig
         else:
             hess, _ = ca.hessian(ca.dot(lam, g) + sig * effort, zw)
+            curvature_in = sig
         ins = [z, w, p] if nw else [z, p]
         name = group.name
         self.functions = (ca.Function(f"{name}_val", ins, [g, effort]),
                           ca.Function(f"{name}_jac", ins, jac_out),
-                          ca.Function(f"{name}_hess", ins + [lam, sig], [hess]))
+                          ca.Function(f"{name}_hess", ins + [lam, curvature_in], [hess]))
         self.jac_sp_node = jac.sparsity()
         # A group with lifted variables is assembled from dense node Hessians (see hess_lag) over z and the
         # leading lifted entries that have second derivatives (the ground wrench: the lifted torques enter every
@@ -141,12 +151,12 @@ class _NodeFunctions:
         self.nw_curved = 0
         if self.hess_dense:
             hr_, hc_ = (np.asarray(v) for v in hess.sparsity().get_triplet())
-            used = np.concatenate([hc_, jc]) if self.numeric_gauss_newton else hc_
+            used = np.concatenate([hc_, jc]) if self.numeric_effort else hc_
             self.nw_curved = nwc = max(int(used.max()) + 1 - NZ, 0) if used.size else 0
             m = NZ + nwc
             self.hess_flat = hc_ * m + hr_
             self.hess_sp_node = ca.Sparsity.dense(m, m)
-            if self.numeric_gauss_newton:
+            if self.numeric_effort:
                 self.jt_flat = jc * self.n_tau + jr  # positions in J' (m, n_tau), row-major
         else:
             self.hess_sp_node = hess.sparsity()
@@ -156,13 +166,16 @@ class _NodeFunctions:
 # its time grid: the stages of a solve share them, and so do later solves of a problem whose node functions
 # came from the same model (formulation/stride.py keeps those), e.g. every task of the node's default subject.
 # Building them took ~0.5 s per group function.
-# Two models' dynamic and kinematic groups, each with both effort Hessians (the exact one: a start from a cached
-# solution, solver/ipopt.py; the kinematic group's two entries are alike, it has no effort term)
+# Two models' dynamic and kinematic groups, each with both effort Hessians where they differ (a group without
+# lifted variables: the kinematic group's two entries are alike, it has no effort term; a lifted group's one
+# serves both, see _NodeFunctions)
 _BUILT: ObjectCache[_NodeFunctions] = ObjectCache(kept=8)
 
 
 def _node_functions_of(group, gauss_newton_effort: bool) -> _NodeFunctions:
-    return _BUILT.get(group.function, lambda: _NodeFunctions(group, gauss_newton_effort), bool(gauss_newton_effort))
+    shared = bool(group.n_lift and group.function.numel_out(1))  # _NodeFunctions.numeric_effort
+    return _BUILT.get(group.function, lambda: _NodeFunctions(group, gauss_newton_effort),
+                      None if shared else bool(gauss_newton_effort))
 
 
 def prepare_derivatives(problem: StrideProblem) -> None:
@@ -207,7 +220,8 @@ class _Group:
         self.col_offset = col_offset
         built = _node_functions_of(group, gauss_newton_effort)
         self.R = R = built.R
-        self.numeric_gauss_newton, self.n_tau, self.jt_flat = built.numeric_gauss_newton, built.n_tau, built.jt_flat
+        self.numeric_effort, self.n_tau, self.jt_flat = built.numeric_effort, built.n_tau, built.jt_flat
+        self.gauss_newton_effort = bool(gauss_newton_effort)
         self.hess_dense, self.hess_flat, self.nw_curved = built.hess_dense, built.hess_flat, built.nw_curved
         self.jac_sp_node, self.hess_sp_node = built.jac_sp_node, built.hess_sp_node
         self.node_functions = built.functions
@@ -518,7 +532,8 @@ class StrideNLP:
         return out
 
     def _node_derivatives(self, gr: _Group, x: np.ndarray) -> tuple[np.ndarray, ...]:
-        """(g, effort, node Jacobians, effort gradients[, torque Jacobians]) of a group's nodes at x. IPOPT asks
+        """(g, effort, node Jacobians, effort gradients[, torque Jacobians, normalised torques]) of a group's nodes
+        at x. IPOPT asks
         for the objective gradient, the constraint Jacobian and then the Hessian at the same point; all three
         use this one mapped Jacobian call (the objective gradient made its own before: 32 ms of its 34)."""
         cached = self._derivative_cache.get(id(gr))
@@ -580,14 +595,21 @@ class StrideNLP:
             sig = sf * w2 * gr.effort_weights
             if not (np.any(lam) or np.any(sig)):
                 continue  # e.g. the dynamic rows in the kinematic stage: nothing of theirs in the Lagrangian
+            if not gr.numeric_effort:
+                curvature = sig[None, :]
+            elif gr.gauss_newton_effort or not np.any(sig):
+                curvature = np.zeros((gr.n_tau, gr.N))
+            else:  # the torques' second derivatives, weighed by d(sig tau'tau)/d tau (see _NodeFunctions)
+                tau_n = self._node_derivatives(gr, x)[5].reshape(gr.N, gr.n_tau)
+                curvature = (2.0 * sig[:, None] * tau_n).T
             (H,) = self._call(gr.f_hess, *gr.inputs(self.node_states(x, gr), x), lam.reshape(gr.N, gr.R).T,
-                              sig[None, :])
+                              curvature)
             if gr.hess_dense:
                 m = NZ + gr.nw_curved
                 Hn = np.zeros((gr.N, m * m))
                 Hn[:, gr.hess_flat] = H.reshape(gr.N, -1)
                 Hn = Hn.reshape(gr.N, m, m)  # column-major per node, symmetric
-                if gr.numeric_gauss_newton and np.any(sig):
+                if gr.numeric_effort and np.any(sig):  # 2 sig J'J, either effort Hessian
                     jt = self._node_derivatives(gr, x)[4]
                     JtT = np.zeros((gr.N, m * gr.n_tau))
                     JtT[:, gr.jt_flat] = jt.reshape(gr.N, -1)
