@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from jog_msgs_py.task import JogTask
+from jog_msgs_py.task import JogTask, LoadsSpec
 
 from .analysis.audit import AuditReport, audit_motion
 from .formulation.settings import FormulationSettings
@@ -133,12 +133,14 @@ def warm_up(task: JogTask, cache: SolutionCache | None | bool = True) -> float:
 
 
 def predict(task: JogTask, progress: ProgressFn | None = None, sample_rate_hz: float | None = None,
-            cache: SolutionCache | None | bool = True) -> Prediction:
+            cache: SolutionCache | None | bool = True, unloaded_first: bool = True) -> Prediction:
     """Plan, solve, sample at ``sample_rate_hz`` (default config/solver.yaml) and audit those samples.
 
     ``cache``: where earlier solutions are kept (True: the default place, ``solver/solution_cache.py``;
     False/None: none). A task solved before starts its last stage from that solution; a solution that
-    passes the audit is stored."""
+    passes the audit is stored. ``unloaded_first``: a loaded stride with nothing in the cache to start from
+    solves the same task without its loads first and starts from that (``_solve_unloaded_first``); False: from
+    the reference."""
     cache = _cache_of(cache)
     started = time.perf_counter()
     for field_name, allowed in SUPPORTED.items():
@@ -153,7 +155,9 @@ def predict(task: JogTask, progress: ProgressFn | None = None, sample_rate_hz: f
                             started)
         return _predict_steps(task, progress, sample_rate_hz, cache, started)
     human, plan, problem = _problem_for(task)
-    solution = _solve(problem, progress, task.solver.max_time_s, cache)
+    loaded = task.loads.backpack_kg > 0.0 or task.loads.left_hand_kg > 0.0
+    solution = _solve(problem, progress, task.solver.max_time_s, cache,
+                      dataclasses.replace(task, loads=LoadsSpec()) if loaded and unloaded_first else None)
     summary = dataclasses.replace(solution.summary, task_id=task.id, extra={**solution.summary.extra, **_plan_extra(plan)})
     if not summary.success:
         return Prediction(task=task, summary=summary, plan=plan)
@@ -241,19 +245,71 @@ def _plan_extra(plan: GaitPlan) -> dict[str, float]:
 
 
 def _solve(problem: StrideProblem, progress: ProgressFn | None, max_time_s: float,
-           cache: SolutionCache | None) -> StrideSolution:
+           cache: SolutionCache | None, unloaded: JogTask | None = None) -> StrideSolution:
     """From this task's stored solution, or that of the same task with the nearest loads, or (a straight stride)
-    one mapped from the same task at the nearest speed (solver/speed_start.py); else from the reference."""
-    if cache is None:
-        return solve_stride(problem, progress, max_wall_time_s=max_time_s)
-    warm = cache.load(problem) or cache.load_nearest(problem)
-    if warm is not None:
-        return solve_stride(problem, progress, max_wall_time_s=max_time_s, warm=warm)
-    neighbour = cache.load_nearest_speed(problem)
-    x = None if neighbour is None else mapped_guess(problem, neighbour.deviation)
-    if x is not None:
-        return solve_stride(problem, progress, max_wall_time_s=max_time_s, mapped=MappedStart(x, neighbour.origin))
+    one mapped from the same task at the nearest speed (solver/speed_start.py); else, for a loaded task,
+    from its ``unloaded`` task's solution (``_solve_unloaded_first``); else from the reference."""
+    if cache is not None:
+        warm = cache.load(problem) or cache.load_nearest(problem)
+        if warm is not None:
+            return solve_stride(problem, progress, max_wall_time_s=max_time_s, warm=warm)
+        neighbour = cache.load_nearest_speed(problem)
+        x = None if neighbour is None else mapped_guess(problem, neighbour.deviation)
+        if x is not None:
+            return solve_stride(problem, progress, max_wall_time_s=max_time_s,
+                                mapped=MappedStart(x, neighbour.origin))
+    if unloaded is not None:
+        return _solve_unloaded_first(problem, unloaded, progress, max_time_s, cache)
     return solve_stride(problem, progress, max_wall_time_s=max_time_s)
+
+
+UNLOADED = "without loads: "  # the stage names of the task without its loads
+
+
+def _solve_unloaded_first(problem: StrideProblem, unloaded: JogTask, progress: ProgressFn | None,
+                          max_time_s: float, cache: SolutionCache | None) -> StrideSolution:
+    """A loaded stride with nothing stored to start from: the same task without its loads first (its own
+    look-ups apply; its solution is stored where it passes the audit), then the loaded task from that solution
+    as from a cached one (its last stage, the exact effort Hessian; where that motion fails the audit,
+    ``predict`` solves from the reference). The load studies have always gone this way through the cache.
+    From the reference the loaded stride's ground stage restores its rows from the kinematic solution (the
+    same motion with or without the loads: tracking alone), whose effort the backpack doubles: the straight 40 lb
+    stride took 606 iterations, its ground stage 444 (unloaded: 229 and 71; docs/formulation.md "Speed
+    (session 22)"). Counted as one solve: both tasks' stages, iterations and time, within ``max_time_s``."""
+    started = time.perf_counter()
+    _, _, base_problem = _problem_for(unloaded)
+    stopped: list[bool] = []
+
+    def tell(p):  # the progress of the task without its loads, under its own stage names; a cancel stops both
+        stop = bool(progress(dataclasses.replace(p, stage=UNLOADED + p.stage)))
+        stopped.extend([True] if stop else [])
+        return stop
+
+    base = _solve(base_problem, None if progress is None else tell, max_time_s, cache)
+    left = max_time_s - (time.perf_counter() - started)
+    bs = base.summary
+    first = dataclasses.replace(bs, stages=tuple(dataclasses.replace(st, name=UNLOADED + st.name)
+                                                 for st in bs.stages))
+    if stopped or left <= 0.0:
+        why = bs.message if not bs.success else f"time limit of {max_time_s:.0f} s reached"
+        return dataclasses.replace(base, final=None, summary=dataclasses.replace(
+            first, success=False, message=f"the task without its loads (solved first): {why}",
+            extra={**bs.extra, "unloaded_first": "stopped"}))
+    if bs.success and base.final is not None:
+        motion = sample_motion(base_problem, base.x, bs, unloaded.id)
+        if audit_motion(motion, periodicity="stride").passed:
+            _store(cache, base_problem, base)
+        origin = f"backpack 0 kg, left hand 0 kg: {bs.iterations} iterations, {bs.wall_time_s:.1f} s"
+        solution = solve_stride(problem, progress, max_wall_time_s=left,
+                                warm=dataclasses.replace(base.final, origin=origin, stored=False))
+    else:  # the task without its loads did not solve: the loaded one from the reference in the time left
+        solution = solve_stride(problem, progress, max_wall_time_s=max(left, 1e-3))
+    s = solution.summary
+    why = "solved first" if bs.success else f"failed ({bs.message}); solved from the reference"
+    return dataclasses.replace(solution, summary=dataclasses.replace(
+        s, stages=first.stages + s.stages, iterations=bs.iterations + s.iterations,
+        wall_time_s=bs.wall_time_s + s.wall_time_s,
+        extra={**s.extra, "unloaded_first": f"{why}: {bs.iterations} iterations, {bs.wall_time_s:.1f} s"}))
 
 
 def _steps_cached_start(left: str | None, right: str | None) -> str:

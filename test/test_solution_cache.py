@@ -210,3 +210,72 @@ def test_a_stride_whose_limits_fail_between_the_nodes_is_solved_again_with_nodes
     assert [st.name for st in s.stages] == ["stand-in 1", "stand-in 2", "stand-in 3"] and s.iterations == 30
     assert s.wall_time_s == pytest.approx(3.0)
     assert s.extra["refined"].startswith("the audit failed (") and s.extra["cached_start"] == "none"
+
+
+@pytest.mark.parametrize("unloaded", ["solves", "fails", "is cancelled"])
+def test_a_loaded_stride_with_nothing_stored_solves_its_task_without_loads_first(monkeypatch, tmp_path, unloaded):
+    """pipeline._solve_unloaded_first: a loaded stride whose cache holds nothing to start from solves the same task
+    without its loads first, stores that where its motion passes the audit, and starts from it as from a cached
+    solution; where the unloaded task does not solve, the loaded one solves from the reference; a cancel during the
+    first ends both. One summary counts both. IPOPT is replaced by a stand-in (the control points of the problem's
+    initial guess) and the audit by one that passes: this is the order of the solves, not their physics
+    (test_loads.py solves)."""
+    from jog_msgs_py.task import load_task, thesis_task_path
+    from jog_prediction import pipeline
+    from jog_prediction.motion import SolveStage, SolveSummary
+    from jog_prediction.solver.ipopt import Progress, StrideSolution
+
+    calls, seen = [], []
+
+    def stand_in(problem, progress=None, max_wall_time_s=None, warm=None, refine=None, mapped=None):
+        calls.append({"loads": tuple(problem.human.loads.__dict__.values()), "warm": warm, "time": max_wall_time_s})
+        stop = progress is not None and progress(Progress("last", 0, 1.0, 0.0, 0.0))
+        ok = not stop and (unloaded == "solves" or len(calls) > 1)
+        status = "Solve_Succeeded" if ok else "cancelled (User_Requested_Stop)" if stop else "Infeasible_Problem_Detected"
+        stage = SolveStage(f"stand-in {len(calls)}", {"tracking": 0.5, "effort": 0.5}, ok, status, 10 * len(calls),
+                           1.0, 0.0, 0.0)
+        summary = SolveSummary("", ok, "" if ok else status, {"tracking": 0.0, "effort": 0.0}, 0.0, stage.iterations,
+                               1.0, (stage,), extra={"cached_start": "used" if warm else "none"})
+        x = problem.x0.copy()
+        final = WarmStart(np.concatenate([x, np.zeros(3)]), np.zeros(x.size + 3), np.zeros(5)) if ok else None
+        return StrideSolution(x, summary, final=final)
+
+    class Passed:
+        passed, checks = True, ()
+
+    def progress(p):
+        seen.append(p.stage)
+        return unloaded == "is cancelled"
+
+    monkeypatch.setattr(pipeline, "solve_stride", stand_in)
+    monkeypatch.setattr(pipeline, "audit_motion", lambda motion, periodicity: Passed())
+    cache = SolutionCache(tmp_path)
+    task = load_task(str(thesis_task_path()), ["id=loaded_first", "loads.backpack_kg=18.14"])
+    result = pipeline.predict(task, progress, cache=cache)
+    assert seen[0] == pipeline.UNLOADED + "last"
+    s = result.summary
+    if unloaded == "is cancelled":
+        assert not result.success and len(calls) == 1 and cache.index() == 0
+        assert s.message == "the task without its loads (solved first): cancelled (User_Requested_Stop)"
+        return
+    assert result.success and seen == [pipeline.UNLOADED + "last", "last"]
+    assert [c["loads"] for c in calls] == [(0.0, 0.0), (18.14, 0.0)]
+    assert calls[0]["warm"] is None and 0.0 < calls[1]["time"] <= task.solver.max_time_s
+    assert [st.name for st in s.stages] == [pipeline.UNLOADED + "stand-in 1", "stand-in 2"]
+    assert s.iterations == 30 and s.wall_time_s == pytest.approx(2.0)
+    if unloaded == "solves":
+        warm = calls[1]["warm"]
+        assert warm is not None and not warm.stored and warm.origin.startswith("backpack 0 kg, left hand 0 kg: 10 it")
+        assert s.extra["unloaded_first"] == "solved first: 10 iterations, 1.0 s"
+        assert cache.index() == 2  # both tasks' solutions stored
+    else:
+        assert calls[1]["warm"] is None
+        assert s.extra["unloaded_first"].startswith("failed (Infeasible_Problem_Detected); solved from the reference")
+        assert cache.index() == 1  # the loaded one
+    # the next loaded task starts from what is stored, and without the option nothing else runs before it
+    calls.clear()
+    pipeline.predict(load_task(str(thesis_task_path()), ["id=loaded_next", "loads.backpack_kg=20"]), cache=cache)
+    assert [c["loads"] for c in calls] == [(20.0, 0.0)] and calls[0]["warm"] is not None
+    calls.clear()
+    pipeline.predict(task, cache=None, unloaded_first=False)
+    assert [c["loads"] for c in calls] == [(18.14, 0.0)] and calls[0]["warm"] is None

@@ -28,7 +28,8 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--out", required=True, help="bag directory (the bag lands in OUT/<task id>/)")
     s.add_argument("--overwrite", action="store_true", help="replace an existing bag of the same id")
     s.add_argument("--no-cache", action="store_true",
-                   help="solve from the reference even if this task was solved before (and store nothing)")
+                   help="solve from the reference even if this task was solved before (and store nothing; a "
+                        "loaded stride still solves the same task without its loads first and starts from that)")
     s.add_argument("--keep-failed", action="store_true",
                    help="write a converged motion that fails the physics audit to OUT/audit_failed/<task id>/ "
                         "(exit status still 1)")
@@ -57,7 +58,11 @@ def main(argv: list[str] | None = None) -> int:
           file=sys.stderr, flush=True)
     result = predict(task, progress, cache=not args.no_cache)
     cached = result.summary.extra.get("cached_start", "none")
-    if cached == "used":
+    if "unloaded_first" in result.summary.extra:
+        print(f"jog-predict: nothing stored to start from: the task without its loads "
+              f"{result.summary.extra['unloaded_first']}, then this one from its solution" +
+              (f" ({cached})" if cached != "used" else ""), file=sys.stderr)
+    elif cached == "used":
         # of this task, of the same problem with other loads (the stage's name says which), or of the same task at
         # another speed (mapped: solver/speed_start.py)
         extra = result.summary.extra

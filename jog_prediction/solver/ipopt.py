@@ -314,7 +314,8 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
     if warm is not None:
         last = instance_for(stage_list[-1], cached=True)
         if (warm.x.size, warm.lam_x.size, warm.lam_g.size) == (last.nlp.nx, last.nlp.nx, last.nlp.ng_full):
-            suffix = FROM_CACHE if not warm.origin else f" (from the cached solution with {warm.origin})"
+            suffix = (FROM_CACHE if not warm.origin else f" (from the cached solution with {warm.origin})" if warm.stored
+                      else f" (from the solution with {warm.origin}, solved first)")
             stage_list = (dataclasses.replace(stage_list[-1], name=stage_list[-1].name + suffix),)
             start = warm
     if mapped is not None:

@@ -52,6 +52,7 @@ class WarmStart:
     lam_x: np.ndarray
     lam_g: np.ndarray
     origin: str = ""  # "": this very problem's; else what the stored one differs in (e.g. "loads 0 / 0 kg")
+    stored: bool = True  # False: solved just before, in the same request (pipeline: the unloaded task first)
 
 
 def cache_root() -> Path:
