@@ -172,11 +172,8 @@ def predict(task: JogTask, progress: ProgressFn | None = None, sample_rate_hz: f
             why = f"its solution failed the audit ({report.failure_reason()}); solved from the reference"
             cached = summary
             solution = solve_stride(problem, progress, max_wall_time_s=left)
-            summary = dataclasses.replace(
-                solution.summary, task_id=task.id, stages=cached.stages + solution.summary.stages,
-                iterations=cached.iterations + solution.summary.iterations,
-                wall_time_s=cached.wall_time_s + solution.summary.wall_time_s,
-                extra={**solution.summary.extra, **_plan_extra(plan), "cached_start": why})
+            summary = _after(cached, solution.summary, task_id=task.id,
+                             extra={**solution.summary.extra, **_plan_extra(plan), "cached_start": why})
             if not summary.success:
                 return Prediction(task=task, summary=summary, plan=plan)
             motion = sample_motion(problem, solution.x, summary, task.id, rate_hz=sample_rate_hz)
@@ -192,9 +189,8 @@ def predict(task: JogTask, progress: ProgressFn | None = None, sample_rate_hz: f
         refined, added = step
         rs = refined.summary
         why = report.failure_reason()
-        summary = dataclasses.replace(
-            rs, task_id=task.id, stages=summary.stages + rs.stages, iterations=summary.iterations + rs.iterations,
-            wall_time_s=summary.wall_time_s + rs.wall_time_s,
+        summary = _after(
+            summary, rs, task_id=task.id,
             extra={**summary.extra, **rs.extra, "cached_start": summary.extra.get("cached_start", "none"),
                    "refined": f"the audit failed ({why}); dynamic nodes added at t = "
                               + ", ".join(f"{t:.3f}" for t in added) + " s"})
@@ -211,6 +207,13 @@ def predict(task: JogTask, progress: ProgressFn | None = None, sample_rate_hz: f
     if not added:  # a refined solution lies on another grid than the problem's: no start for the cache
         _store(cache, problem, solution)
     return Prediction(task=task, summary=summary, motion=motion, plan=plan, audit=report)
+
+
+def _after(before: SolveSummary, then: SolveSummary, **changes) -> SolveSummary:
+    """``then``, the summary of a solve that followed ``before`` in the same request, counting both: their
+    stages, iterations and time."""
+    return dataclasses.replace(then, stages=before.stages + then.stages, iterations=before.iterations + then.iterations,
+                               wall_time_s=before.wall_time_s + then.wall_time_s, **changes)
 
 
 def _refine(problem: StrideProblem, solution: StrideSolution, report: AuditReport, added: list[float],
@@ -282,7 +285,8 @@ def _solve_unloaded_first(problem: StrideProblem, unloaded: JogTask, progress: P
 
     def tell(p):  # the progress of the task without its loads, under its own stage names; a cancel stops both
         stop = bool(progress(dataclasses.replace(p, stage=UNLOADED + p.stage)))
-        stopped.extend([True] if stop else [])
+        if stop:
+            stopped.append(True)
         return stop
 
     base = _solve(base_problem, None if progress is None else tell, max_time_s, cache)
@@ -306,10 +310,8 @@ def _solve_unloaded_first(problem: StrideProblem, unloaded: JogTask, progress: P
         solution = solve_stride(problem, progress, max_wall_time_s=max(left, 1e-3))
     s = solution.summary
     why = "solved first" if bs.success else f"failed ({bs.message}); solved from the reference"
-    return dataclasses.replace(solution, summary=dataclasses.replace(
-        s, stages=first.stages + s.stages, iterations=bs.iterations + s.iterations,
-        wall_time_s=bs.wall_time_s + s.wall_time_s,
-        extra={**s.extra, "unloaded_first": f"{why}: {bs.iterations} iterations, {bs.wall_time_s:.1f} s"}))
+    return dataclasses.replace(solution, summary=_after(
+        first, s, extra={**s.extra, "unloaded_first": f"{why}: {bs.iterations} iterations, {bs.wall_time_s:.1f} s"}))
 
 
 def _steps_cached_start(left: str | None, right: str | None) -> str:

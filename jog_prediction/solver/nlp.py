@@ -96,15 +96,16 @@ class _NodeFunctions:
     and their patterns. They depend on the group's function only, not on its time grid: the stages of a solve
     share them (building them took ~0.5 s per stage)."""
 
-    def __init__(self, group, gauss_newton_effort: bool):
+    def __init__(self, group):
         nw = group.n_lift
         z = ca.SX.sym("z", NZ)
         w = ca.SX.sym("w", nw)
         p = ca.SX.sym("p", group.params.shape[0])
         g, tau_n = group.function(z[:NDOF], z[NDOF:2 * NDOF], z[2 * NDOF:], p, w)
+        if tau_n.numel() and not nw:  # hess_lag adds the effort's J'J to the dense node Hessians of lifted groups
+            raise ValueError(f"node group {group.name}: an effort term needs the group's lifted variables")
         self.R = R = g.shape[0]
         lam = ca.SX.sym("lam", R)
-        sig = ca.SX.sym("sig")
         effort = ca.sumsqr(tau_n)
         zw = ca.vertcat(z, w)
         # one Jacobian of the rows and the normalised torques together: 218 k instructions for the dynamic node
@@ -113,35 +114,26 @@ class _NodeFunctions:
         jac, jt = jac_all[:R, :], jac_all[R:, :]
         jac_out = [jac, ca.densify(2.0 * ca.mtimes(jt.T, tau_n))]  # the effort's gradient
         # The effort's curvature, sig * (2 J'J + 2 sum_i tau_i Hess(tau_i)) with J the normalised torques'
-        # Jacobian. For a group with lifted variables both parts are formed outside the SX Hessian, which is of
-        # lam'g + mu'tau with mu an input: 2 sig J'J in hess_lag with numpy's batched matrix product (as SX it was
-        # 806 k of the dynamic node Hessian's 1.18 M instructions), and the torques' own second derivatives
-        # through mu = 2 sig tau (the exact effort Hessian), or mu = 0 (the Gauss-Newton one: config/solver.yaml,
-        # effort_hessian; positive semi-definite, the constraints' curvature exact). The torques are rows of g
-        # already (strength_torque, torque limits), so mu costs the SX Hessian ~0.04 % more instructions; the
-        # exact effort Hessian as SX (sig * effort in the Lagrangian) took 1.04 M against 382 k, and its build
-        # 1.1 s against 0.6 s (session 22). With mu = 0 the values are the plain lam'g Hessian's to the bit, so
-        # both effort Hessians share this one function.
-        self.numeric_effort = bool(nw and tau_n.numel())
-        self.n_tau, self.jt_flat, self.hess_flat = 0, None, None
+        # Jacobian, is formed outside the SX Hessian, which is of lam'g + mu'tau with mu an input: 2 sig J'J in
+        # hess_lag with numpy's batched matrix product (as SX it was 806 k of the dynamic node Hessian's 1.18 M
+        # instructions), and the torques' own second derivatives through mu = 2 sig tau (the exact effort
+        # Hessian), or mu = 0 (the Gauss-Newton one: config/solver.yaml, effort_hessian; positive semi-definite,
+        # the constraints' curvature exact). The torques are rows of g already (strength_torque, torque limits),
+        # so mu costs the SX Hessian ~0.04 % more instructions; the exact effort Hessian as SX (sig * effort in
+        # the Lagrangian) took 1.04 M against 382 k, and its build 1.1 s against 0.6 s (session 22). With mu = 0
+        # the values are the plain lam'g Hessian's to the bit, so both effort Hessians share this one function.
+        self.numeric_effort = bool(tau_n.numel())
+        self.n_tau, self.jt_flat, self.hess_flat = int(tau_n.numel()), None, None
+        mu = ca.SX.sym("mu", self.n_tau)
+        hess = ca.hessian(ca.dot(lam, g) + ca.dot(mu, tau_n), zw)[0]
         if self.numeric_effort:
             jac_out += [jt, tau_n]
-            self.n_tau = int(tau_n.numel())
             jr, jc = (np.asarray(v) for v in jt.sparsity().get_triplet())
-            mu = ca.SX.sym("mu", self.n_tau)
-            hess = ca.hessian(ca.dot(lam, g) + ca.dot(mu, tau_n), zw)[0]
-            curvature_in = mu
-        elif gauss_newton_effort:
-            hess = ca.hessian(ca.dot(lam, g), zw)[0] + 2.0 * sig * ca.mtimes(jt.T, jt)
-            curvature_in = sig
-        else:
-            hess, _ = ca.hessian(ca.dot(lam, g) + sig * effort, zw)
-            curvature_in = sig
         ins = [z, w, p] if nw else [z, p]
         name = group.name
         self.functions = (ca.Function(f"{name}_val", ins, [g, effort]),
                           ca.Function(f"{name}_jac", ins, jac_out),
-                          ca.Function(f"{name}_hess", ins + [lam, curvature_in], [hess]))
+                          ca.Function(f"{name}_hess", ins + [lam, mu], [hess]))
         self.jac_sp_node = jac.sparsity()
         # A group with lifted variables is assembled from dense node Hessians (see hess_lag) over z and the
         # leading lifted entries that have second derivatives (the ground wrench: the lifted torques enter every
@@ -166,22 +158,18 @@ class _NodeFunctions:
 # its time grid: the stages of a solve share them, and so do later solves of a problem whose node functions
 # came from the same model (formulation/stride.py keeps those), e.g. every task of the node's default subject.
 # Building them took ~0.5 s per group function.
-# Two models' dynamic and kinematic groups, each with both effort Hessians where they differ (a group without
-# lifted variables: the kinematic group's two entries are alike, it has no effort term; a lifted group's one
-# serves both, see _NodeFunctions)
-_BUILT: ObjectCache[_NodeFunctions] = ObjectCache(kept=8)
+# Two models' dynamic and kinematic groups (both effort Hessians use the same functions, see _NodeFunctions)
+_BUILT: ObjectCache[_NodeFunctions] = ObjectCache(kept=4)
 
 
-def _node_functions_of(group, gauss_newton_effort: bool) -> _NodeFunctions:
-    shared = bool(group.n_lift and group.function.numel_out(1))  # _NodeFunctions.numeric_effort
-    return _BUILT.get(group.function, lambda: _NodeFunctions(group, gauss_newton_effort),
-                      None if shared else bool(gauss_newton_effort))
+def _node_functions_of(group) -> _NodeFunctions:
+    return _BUILT.get(group.function, lambda: _NodeFunctions(group))
 
 
 def prepare_derivatives(problem: StrideProblem) -> None:
     """Build (and keep) the derivative functions of ``problem``'s node functions, for every time grid."""
     for grp in problem.groups:
-        _node_functions_of(grp, problem.settings.effort_hessian == "gauss_newton")
+        _node_functions_of(grp)
 
 
 class _Group:
@@ -218,7 +206,7 @@ class _Group:
 
         self.nw = nw = group.n_lift
         self.col_offset = col_offset
-        built = _node_functions_of(group, gauss_newton_effort)
+        built = _node_functions_of(group)
         self.R = R = built.R
         self.numeric_effort, self.n_tau, self.jt_flat = built.numeric_effort, built.n_tau, built.jt_flat
         self.gauss_newton_effort = bool(gauss_newton_effort)
@@ -595,9 +583,7 @@ class StrideNLP:
             sig = sf * w2 * gr.effort_weights
             if not (np.any(lam) or np.any(sig)):
                 continue  # e.g. the dynamic rows in the kinematic stage: nothing of theirs in the Lagrangian
-            if not gr.numeric_effort:
-                curvature = sig[None, :]
-            elif gr.gauss_newton_effort or not np.any(sig):
+            if gr.gauss_newton_effort or not np.any(sig):
                 curvature = np.zeros((gr.n_tau, gr.N))
             else:  # the torques' second derivatives, weighed by d(sig tau'tau)/d tau (see _NodeFunctions)
                 tau_n = self._node_derivatives(gr, x)[5].reshape(gr.N, gr.n_tau)
