@@ -64,8 +64,8 @@ def _failure(task: JogTask, message: str, started: float, **extra) -> Prediction
 
 @functools.lru_cache(maxsize=4)
 def _human_model(subject: Subject, loads: Loads) -> HumanModel:
-    """The model of a subject with loads, kept for the next tasks (0.07 s a build; the node functions built
-    from it are kept by the same object: formulation/stride.py)."""
+    """The model of a subject with loads, kept for the next tasks (0.07 s a build; the node functions are built
+    once per subject, with the loads as their parameters: formulation/stride.py)."""
     return build_human_model(subject, loads)
 
 

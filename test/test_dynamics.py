@@ -121,3 +121,33 @@ def test_frame_kinematics_and_com_equal_pinocchio(human, sym):
             vel = pin.getFrameVelocity(m, d, fid, pin.LOCAL_WORLD_ALIGNED).linear
             assert np.allclose(V[:, k], vel, atol=1e-10)
         assert np.allclose(np.array(com(q)).ravel(), pin.centerOfMass(m, d, q), atol=1e-12)
+
+
+def test_the_loads_as_added_inertias_of_the_unloaded_model_equal_the_loaded_model(human):
+    """The formulation builds its node functions from the unloaded model with the loads' inertias as inputs
+    (formulation/stride.py): with the loaded model's load parameters they are pinocchio's RNEA of that model."""
+    import casadi as ca
+
+    from jog_prediction.model.builder import LOAD_BODIES
+
+    base = build_human_model(human.subject)
+    P = ca.SX.sym("P", 10 * len(LOAD_BODIES))
+    sym_p = SymbolicModel(base.model, {base.load_joints[n]: P[10 * k:10 * k + 10] for k, n in enumerate(LOAD_BODIES)})
+    q_, v_, a_ = (ca.SX.sym(n, 55) for n in "qva")
+    tau, kin, f = sym_p.rnea(q_, v_, a_)
+    fn = ca.Function("tau", [q_, v_, a_, P], [tau, sym_p.root_wrench(kin, f)])
+    loads = human.load_dynamic_parameters()
+    assert loads[0] == pytest.approx(18.14) and loads[10] == pytest.approx(3.4)
+    assert not base.load_dynamic_parameters().any()
+    for q, v, a, _ in _states(10, seed=4):
+        ref = pin.rnea(human.model, human.model.createData(), q, v, a)
+        got = np.array(fn(q, v, a, loads)[0]).ravel()
+        assert np.max(np.abs(ref - got)) < 1e-9 * max(1.0, np.max(np.abs(ref)))
+        unloaded = pin.rnea(base.model, base.model.createData(), q, v, a)
+        assert np.max(np.abs(unloaded - ref)) > 1.0  # the loads matter at this state
+        assert np.max(np.abs(np.array(fn(q, v, a, np.zeros(P.numel()))[0]).ravel() - unloaded)) < 1e-9 * max(
+            1.0, np.max(np.abs(unloaded)))
+    with pytest.raises(ValueError, match="10 dynamic parameters"):
+        SymbolicModel(base.model, {base.load_joints["backpack"]: P[:9]})
+    with pytest.raises(ValueError, match="centre of mass"):
+        sym_p.center_of_mass_function()

@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 from jog_prediction.formulation.settings import FormulationSettings
-from jog_prediction.formulation.stride import build_stride_problem, plan_reference, node_parameters, split_ground_wrench
+from jog_prediction.formulation.stride import (N_NODE_PARAMS, build_stride_problem, node_parameter_matrix,
+                                              node_parameters, plan_reference, split_ground_wrench)
 from jog_prediction.gait.feet import FootLayout
 from jog_prediction.gait.plan import make_gait_plan
 from jog_prediction.model import build_human_model
@@ -500,7 +501,8 @@ def test_double_support_cop_rows_keep_each_foot_centre_of_pressure_on_its_own_fo
     assert any(bounded) and not all(bounded)
     assert np.all(dyn.lbg[sl][:, bounded] == 0.0) and np.all(np.isneginf(dyn.lbg[sl][:, ~np.array(bounded)]))
     t = next(t for t, b in zip(dyn.times, bounded) if b)
-    p = node_parameters(plan, t, s)
+    p = node_parameter_matrix(prob.human, plan, [t], s)[:, 0]  # the support's, then the loads' (none here)
+    assert np.array_equal(p[:N_NODE_PARAMS], node_parameters(plan, t, s)) and not p[N_NODE_PARAMS:].any()
     cL, cR, e = p[0:2], p[2:4], p[8:10]
     lo, hi, half_w = p[14], p[15], p[16]
     # the foot centres are the loaded points' mean: the whole sole, heel to toe, is within [lo, hi] of each
@@ -1197,3 +1199,38 @@ def test_a_point_carried_to_a_finer_grid_keeps_each_nodes_multipliers_at_its_nod
         stance_load_shape_pairs(src))
     assert nc > 0 and np.array_equal(out.lam_g[b.n_node_rows:b.n_node_rows + nc],
                                      start.lam_g[a.n_node_rows:a.n_node_rows + nc])
+
+
+def test_every_load_of_a_subject_shares_its_node_functions_and_the_loads_reach_them(small_problem):
+    """The loads are parameters of the node functions (the rows after the support's): a problem with a backpack and
+    a hand load has the unloaded problem's very functions, and its ground_wrench rows are the loaded model's
+    wrench (pinocchio's RNEA of the loaded model, whose root chain carries the whole body)."""
+    import pinocchio as pin
+
+    from jog_prediction.model import Loads
+
+    prob = small_problem
+    human = build_human_model(loads=Loads(backpack_kg=18.14, left_hand_kg=3.4))
+    ref = load_reference_stride(human)
+    loaded = build_stride_problem(human, prob.plan, plan_reference(ref, prob.plan, prob.settings), ref.tracked,
+                                  prob.settings)
+    for g0, g1 in zip(prob.groups, loaded.groups):
+        assert g1.function is g0.function
+        np.testing.assert_array_equal(g1.params[:N_NODE_PARAMS], g0.params[:N_NODE_PARAMS])
+        assert not g0.params[N_NODE_PARAMS:].any()
+        assert np.all(g1.params[N_NODE_PARAMS:] == human.load_dynamic_parameters()[:, None])
+    assert loaded.sample_function is prob.sample_function
+    dyn = loaded.groups[0]
+    rng = np.random.default_rng(5)
+    q = prob.x0.reshape(NDOF, -1)[:, 0] + rng.normal(scale=0.1, size=NDOF)
+    v, a = rng.normal(scale=2.0, size=NDOF), rng.normal(scale=10.0, size=NDOF)
+    bw = human.body_weight_n
+    for g, h in ((dyn, human), (prob.groups[0], prob.human)):
+        p = g.params[:, 0]
+        rows = np.array(g.function(q, v, a, p, np.zeros(g.n_lift))[0]).ravel()[g.rows.slice("ground_wrench")]
+        # the root chain's generalised forces: GT (x, y, z) are the world force, GR's the moments about its axes
+        tau = pin.rnea(h.model, h.model.createData(), q, v, a)
+        np.testing.assert_allclose(rows[:3] * bw, tau[:3], rtol=1e-9, atol=1e-6)
+    tau_loaded = pin.rnea(human.model, human.model.createData(), q, v, a)
+    tau_unloaded = pin.rnea(prob.human.model, prob.human.model.createData(), q, v, a)
+    assert abs(tau_loaded[2] - tau_unloaded[2]) > 50.0  # the loads weigh in at this state

@@ -88,14 +88,29 @@ class _Kinematics:
 
 
 class SymbolicModel:
-    """CasADi view of a pinocchio model: RNEA, frame kinematics, CoM, ground reaction wrench and ZMP."""
+    """CasADi view of a pinocchio model: RNEA, frame kinematics, CoM, ground reaction wrench and ZMP.
 
-    def __init__(self, model: pin.Model):
+    ``added_inertia`` maps a joint id to a 10-vector (SX or numbers: pinocchio's dynamic parameters m, m c,
+    inertia about the joint origin, in that joint's frame) added to that joint's body: a load fixed to it, as an
+    input of the expressions instead of a constant, so that one set of functions serves every load
+    (formulation/stride.py). Such a body must have mass of its own (the root joint is found by its mass)."""
+
+    def __init__(self, model: pin.Model, added_inertia: dict[int, Vec] | None = None):
         self.model = model
         self.joints = _tree(model)
         self.nq = model.nq
         self.gravity = np.array(model.gravity.linear)
         self._total_mass = sum(j.mass for j in self.joints)
+        self._added = {}
+        for jid, par in (added_inertia or {}).items():
+            if not 1 <= jid <= len(self.joints) or self.joints[jid - 1].mass <= 0.0:
+                raise ValueError(f"added inertia on joint {jid}: not a joint whose body has mass")
+            par = ca.SX(par) if not isinstance(par, ca.SX) else par
+            if par.numel() != 10:
+                raise ValueError(f"added inertia on joint {jid}: 10 dynamic parameters, got {par.numel()}")
+            Ixx, Ixy, Iyy, Ixz, Iyz, Izz = (par[k] for k in range(4, 10))
+            inertia = ca.vertcat(ca.horzcat(Ixx, Ixy, Ixz), ca.horzcat(Ixy, Iyy, Iyz), ca.horzcat(Ixz, Iyz, Izz))
+            self._added[jid] = (par[0], par[1:4], inertia)
 
     # ---- core passes (pure expression builders) ----------------------------------------------------
     def _forward(self, q, v=None, a=None) -> _Kinematics:
@@ -163,6 +178,15 @@ class SymbolicModel:
         fl = jt.mass * (ml - ca.cross(c, ma))
         return fl, ca.mtimes(ca.DM(jt.inertia_com), ma) + ca.cross(c, fl)
 
+    def _body_inertia_times(self, i: int, m):
+        """Joint i's body inertia (its own and any added one) times a motion."""
+        fl, fa = self._inertia_times(self.joints[i - 1], m)
+        if i in self._added:
+            mass, h, inertia = self._added[i]  # about the joint origin: (m v - h x w, I w + h x v)
+            ml, ma = m
+            fl, fa = fl + mass * ml - ca.cross(h, ma), fa + ca.mtimes(inertia, ma) + ca.cross(h, ml)
+        return fl, fa
+
     def rnea(self, q, v, a, fext_local: dict[int, Vec] | None = None):
         """Generalised forces and the wrench transmitted into the root body, as SX expressions.
 
@@ -172,9 +196,9 @@ class SymbolicModel:
         kin = self._forward(q, v, a)
         n = len(self.joints) + 1
         f: list = [None] * n
-        for i, jt in enumerate(self.joints, start=1):
-            Ia = self._inertia_times(jt, kin.a[i])
-            Iv = self._inertia_times(jt, kin.v[i])
+        for i in range(1, len(self.joints) + 1):
+            Ia = self._body_inertia_times(i, kin.a[i])
+            Iv = self._body_inertia_times(i, kin.v[i])
             cl, cang = self._cross_force(kin.v[i], Iv)
             fl, fa = Ia[0] + cl, Ia[1] + cang
             if fext_local and i in fext_local:
@@ -316,6 +340,8 @@ class SymbolicModel:
                            ["q", "v"], ["position", "velocity"])
 
     def center_of_mass_function(self) -> ca.Function:
+        if self._added:
+            raise ValueError("the centre of mass of a model with added inertias is not defined here")
         q = ca.SX.sym("q", self.nq)
         kin = self._forward(q)
         c = ca.DM.zeros(3)

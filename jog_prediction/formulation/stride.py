@@ -29,6 +29,7 @@ pressure at the ZMP, between the feet.)
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass
 from typing import Callable, Sequence
@@ -38,7 +39,7 @@ import numpy as np
 
 from ..dynamics.symbolic import SymbolicModel
 from ..gait.plan import GaitPlan
-from ..model.builder import HumanModel, gravity_mps2
+from ..model.builder import LOAD_BODIES, HumanModel, Subject, build_human_model, gravity_mps2
 from ..model.joints import DOF_INDEX, NDOF
 from ..motion import StrideTurn
 from ..object_cache import ObjectCache
@@ -333,6 +334,16 @@ def node_parameters(plan: GaitPlan, t: float, settings: FormulationSettings) -> 
     return params.copy()
 
 
+def node_parameter_matrix(human: HumanModel, plan: GaitPlan, times, settings: FormulationSettings) -> np.ndarray:
+    """(N_NODE_PARAMS + N_LOAD_PARAMS, len(times)): the node functions' parameters at ``times``: each node's
+    support (node_parameters), then the loads' inertias (HumanModel.load_dynamic_parameters), the same at
+    every node."""
+    times = np.asarray(times, dtype=float).ravel()
+    support = np.stack([node_parameters(plan, t, settings) for t in times], axis=1).reshape(N_NODE_PARAMS, -1)
+    loads = np.repeat(human.load_dynamic_parameters()[:, None], times.size, axis=1)
+    return np.vstack([support, loads])
+
+
 def _support_parameters(plan: GaitPlan, stance, settings: FormulationSettings) -> np.ndarray:
     # plain floats where they give numpy's numbers to the bit (tiny arrays cost more than their arithmetic)
     feet = tuple(c.side for c, _ in stance)
@@ -382,34 +393,47 @@ def _support_parameters(plan: GaitPlan, stance, settings: FormulationSettings) -
                      ds_lo, ds_hi, ds_half_w])
 
 
-# The node functions of the last few models: they depend on the model and three settings, not on the plan, and
-# building them (symbolic inverse dynamics) was ~0.2 s of every problem build. The same function objects also let
-# the solver reuse their derivatives across solves (solver/nlp.py). Keyed by the model object: a HumanModel is
-# not changed after build_human_model returns it.
+# The node functions of the last few subjects: they depend on the subject's model without loads and three
+# settings, not on the plan, and building them (symbolic inverse dynamics) was ~0.2 s of every problem build. The
+# loads (backpack, hand) are parameters of them (their bodies' inertias, N_LOAD_PARAMS after the support's), so
+# every load of a subject shares one set: a re-plan with another load builds none, and the solver's derivatives of
+# them (solver/nlp.py, ~0.6 s a build) are shared too. Keyed by the unloaded model object (_unloaded_model): a
+# HumanModel is not changed after build_human_model returns it.
 _NODE_FUNCTIONS: ObjectCache[tuple] = ObjectCache(kept=4)
+N_LOAD_PARAMS = 10 * len(LOAD_BODIES)
+
+
+@functools.lru_cache(maxsize=4)
+def _unloaded_model(subject: Subject) -> HumanModel:
+    return build_human_model(subject)
 
 
 def _cached_node_functions(human: HumanModel, settings: FormulationSettings):
     depends_on = (bool(settings.strength_effort_cap), float(settings.double_support_fz_regularisation_bw),
                   float(settings.friction_pyramid_mu))
+    base = _unloaded_model(human.subject)
 
     def build():
-        torque = load_torque_limits(human.subject.mass_kg, strength_scale=human.subject.strength_scale)
-        return _node_functions(human, SymbolicModel(human.model), torque,
-                               load_strength_model(human.subject.mass_kg, torque_limits=torque), settings)
+        torque = load_torque_limits(base.subject.mass_kg, strength_scale=base.subject.strength_scale)
+        return _node_functions(base, torque, load_strength_model(base.subject.mass_kg, torque_limits=torque),
+                               settings)
 
-    return _NODE_FUNCTIONS.get(human, build, depends_on)
+    return _NODE_FUNCTIONS.get(base, build, depends_on)
 
 
-def _node_functions(human: HumanModel, sym: SymbolicModel, torque: TorqueLimits, strength: StrengthModel,
+def _node_functions(base: HumanModel, torque: TorqueLimits, strength: StrengthModel,
                     settings: FormulationSettings):
+    """The node functions of ``base`` (a subject without loads) with the loads' inertias as parameters."""
     q = ca.SX.sym("q", NDOF)
     v = ca.SX.sym("v", NDOF)
     a = ca.SX.sym("a", NDOF)
-    p = ca.SX.sym("p", N_NODE_PARAMS)
+    p = ca.SX.sym("p", N_NODE_PARAMS + N_LOAD_PARAMS)
+    loads = p[N_NODE_PARAMS:]
+    sym = SymbolicModel(base.model, {base.load_joints[name]: loads[10 * k:10 * k + 10]
+                                     for k, name in enumerate(LOAD_BODIES)})
     tau0, kin, f = sym.rnea(q, v, a)
     W_needed = sym.root_wrench(kin, f)
-    bw = human.body_weight_n
+    bw = base.body_weight_n
     # The ground wrench is a variable of its own (w, in body weights) tied to the motion's by the six
     # ground_wrench rows; everything downstream sees w. Written through W(q, q', q'') directly, every torque
     # row of both legs depended on all 55 DOFs (the stance foot carries the whole body), and those dense rows
@@ -619,9 +643,9 @@ def _at_step_junction(plan: GaitPlan, t: float) -> bool:
     return any(a <= 1e-9 and t <= b + 1e-9 for a, b in plan.double_support_intervals())
 
 
-def _group(name: str, fn: ca.Function, rows: NodeRows, times: np.ndarray, plan: GaitPlan,
+def _group(name: str, fn: ca.Function, rows: NodeRows, times: np.ndarray, human: HumanModel, plan: GaitPlan,
            settings: FormulationSettings, bounds_fn, effort: bool) -> NodeGroup:
-    params = np.stack([node_parameters(plan, t, settings) for t in times], axis=1)
+    params = node_parameter_matrix(human, plan, times, settings)
     b = [bounds_fn(rows, plan, t, settings) for t in times]
     return NodeGroup(name, fn, times, params, rows, np.stack([x[0] for x in b], axis=1),
                      np.stack([x[1] for x in b], axis=1),
@@ -785,8 +809,9 @@ def with_nodes(problem: StrideProblem, nodes: int) -> StrideProblem:
     t_nodes = _time_nodes(plan, nodes, settings.transfer_refinement_s, problem.basis.interior_knots(),
                           settings.event_refinement_s)
     t_kin = _kinematic_times(plan, t_nodes, settings.kinematic_rate_hz)
-    groups = (_group(dyn.name, dyn.function, dyn.rows, t_nodes, plan, settings, _dynamic_bounds, effort=True),
-              _group(kin.name, kin.function, kin.rows, t_kin, plan, settings, _kinematic_bounds, effort=False))
+    human = problem.human
+    groups = (_group(dyn.name, dyn.function, dyn.rows, t_nodes, human, plan, settings, _dynamic_bounds, effort=True),
+              _group(kin.name, kin.function, kin.rows, t_kin, human, plan, settings, _kinematic_bounds, effort=False))
     return dataclasses.replace(problem, settings=settings, groups=groups)
 
 
@@ -800,8 +825,9 @@ def with_extra_nodes(problem: StrideProblem, times_s: Sequence[float]) -> Stride
     dyn, kin = problem.groups
     t_nodes = _merge_times(dyn.times, t)
     t_kin = _kinematic_times(plan, t_nodes, settings.kinematic_rate_hz)
-    groups = (_group(dyn.name, dyn.function, dyn.rows, t_nodes, plan, settings, _dynamic_bounds, effort=True),
-              _group(kin.name, kin.function, kin.rows, t_kin, plan, settings, _kinematic_bounds, effort=False))
+    human = problem.human
+    groups = (_group(dyn.name, dyn.function, dyn.rows, t_nodes, human, plan, settings, _dynamic_bounds, effort=True),
+              _group(kin.name, kin.function, kin.rows, t_kin, human, plan, settings, _kinematic_bounds, effort=False))
     return dataclasses.replace(problem, groups=groups)
 
 
@@ -823,8 +849,8 @@ def build_stride_problem(human: HumanModel, plan: GaitPlan, reference: Reference
     t_nodes = _time_nodes(plan, settings.nodes, settings.transfer_refinement_s, basis.interior_knots(),
                           settings.event_refinement_s)
     t_kin = _kinematic_times(plan, t_nodes, settings.kinematic_rate_hz)
-    groups = (_group("dynamic", dyn_fn, dyn_rows, t_nodes, plan, settings, _dynamic_bounds, effort=True),
-              _group("kinematic", kin_fn, kin_rows, t_kin, plan, settings, _kinematic_bounds, effort=False))
+    groups = (_group("dynamic", dyn_fn, dyn_rows, t_nodes, human, plan, settings, _dynamic_bounds, effort=True),
+              _group("kinematic", kin_fn, kin_rows, t_kin, human, plan, settings, _kinematic_bounds, effort=False))
 
     # joint limits on the control points (convex hull property)
     lo = np.array(human.model.lowerPositionLimit)

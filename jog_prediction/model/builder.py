@@ -94,6 +94,9 @@ class _Link:
     inertia: pin.Inertia  # in the link's own frame
 
 
+LOAD_BODIES = ("backpack", "left_hand_load")  # the external loads' bodies, each fixed to one segment
+
+
 @dataclass
 class HumanModel:
     """The digital human: pinocchio model plus what the formulation and the reports need about it."""
@@ -108,6 +111,8 @@ class HumanModel:
     gravity_mps2: float
     _links: tuple[_Link, ...] = field(repr=False, default=())
     _joint_limits_source: str = field(repr=False, default="")
+    # each load body's name (LOAD_BODIES) -> the joint whose body it is fixed to, whether the load is there or not
+    load_joints: dict[str, int] = field(repr=False, default_factory=dict)
 
     # ---- basic facts -------------------------------------------------------------------------------
     @property
@@ -175,6 +180,18 @@ class HumanModel:
             "axes: REP-103 world (x forward, y left, z up); positive angle = first motion in the DOF name",
         ]
         return "\n".join(lines)
+
+    def load_dynamic_parameters(self) -> np.ndarray:
+        """(10 * len(LOAD_BODIES),): each load body's inertia (LOAD_BODIES order) as pinocchio's dynamic parameters
+        (m, m c, inertia about the origin) in the frame of the joint it is fixed to; zeros for a load not carried.
+        The model's inertia of that joint is the unloaded model's plus these (the formulation's node functions take
+        them as parameters: formulation/stride.py)."""
+        out = np.zeros(10 * len(LOAD_BODIES))
+        for k, name in enumerate(LOAD_BODIES):
+            link = next((lk for lk in self._links if lk.name == name), None)
+            if link is not None:
+                out[10 * k:10 * k + 10] = link.placement.act(link.inertia).toDynamicParameters()
+        return out
 
     def to_urdf(self) -> str:
         return self._urdf_text
@@ -485,4 +502,5 @@ def build_human_model(subject: Subject | None = None, loads: Loads | None = None
         standing_pelvis_height_m=z_hjc,
         gravity_mps2=gravity_mps2(),
         _links=tuple(links),
+        load_joints={"backpack": thorax, "left_hand_load": hands["left"]},
     )

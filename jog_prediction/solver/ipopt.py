@@ -15,7 +15,7 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
-from ..formulation.stride import StrideProblem, node_parameters, stride_turn, with_extra_nodes, with_nodes
+from ..formulation.stride import StrideProblem, node_parameter_matrix, stride_turn, with_extra_nodes, with_nodes
 from ..model.joints import DOF_NAMES, NDOF
 from ..motion import Motion, SolveStage, SolveSummary
 from .blas_threads import single_blas_thread
@@ -523,7 +523,7 @@ def sample_motion(problem: StrideProblem, x: np.ndarray, summary: SolveSummary, 
     t = np.linspace(0.0, T, n)
     P = problem.control_points(x)
     q, qd, qdd = problem.basis.evaluate(P, t)
-    params = np.stack([node_parameters(problem.plan, ti, problem.settings) for ti in t], axis=1)
+    params = node_parameter_matrix(problem.human, problem.plan, t, problem.settings)
     tau, WL, WR, W = (np.array(v) for v in problem.sample_function.map(n)(q.T, qd.T, qdd.T, params))
     bw = problem.human.body_weight_n
     zmp = np.full((n, 3), np.nan)

@@ -158,7 +158,8 @@ class _NodeFunctions:
 # its time grid: the stages of a solve share them, and so do later solves of a problem whose node functions
 # came from the same model (formulation/stride.py keeps those), e.g. every task of the node's default subject.
 # Building them took ~0.5 s per group function.
-# Two models' dynamic and kinematic groups (both effort Hessians use the same functions, see _NodeFunctions)
+# Two subjects' (or settings') dynamic and kinematic groups: every load of a subject shares its node functions
+# (formulation/stride.py), and both effort Hessians use the same functions (see _NodeFunctions)
 _BUILT: ObjectCache[_NodeFunctions] = ObjectCache(kept=4)
 
 

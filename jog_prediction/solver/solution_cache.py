@@ -92,7 +92,7 @@ def problem_key(problem: StrideProblem) -> str:
 
 
 # Serialising a node function took ~0.01-0.025 s, twice per group and task (look-up and store) while a request
-# waited; the functions are kept per model (formulation/stride.py), so their digests are kept with them.
+# waited; the functions are kept per subject (formulation/stride.py), so their digests are kept with them.
 _DIGESTS: ObjectCache[bytes] = ObjectCache(kept=16)
 
 
