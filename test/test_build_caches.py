@@ -90,3 +90,49 @@ def test_a_models_urdf_is_written_once():
     human = build_human_model()
     text = human.to_urdf()
     assert human.to_urdf() is text and "<robot" in text
+
+
+def test_an_nlp_rebound_to_another_load_is_that_loads_nlp_to_the_bit():
+    """A solve keeps its last NLP for the next one of the same structure (solver/ipopt.py: a task with other loads,
+    which reach the node functions as parameters): rebound, its values and derivatives are those of an NLP built
+    for that task, and one of another structure is not reused."""
+    import numpy as np
+
+    from jog_prediction.solver import ipopt
+
+    settings = FormulationSettings.load(overrides={"nodes": 4, "control_points": 9, "kinematic_rate_hz": 50.0})
+    a = _problem(build_human_model(), settings)
+    b = _problem(build_human_model(loads=Loads(backpack_kg=18.14, left_hand_kg=3.4)), settings)
+    rows = StrideNLP.bounded_rows(b, "all")
+    fresh = StrideNLP(b, rows=rows)
+    ipopt._keep_nlp(StrideNLP(a, rows=rows))
+    reused = ipopt._kept_nlp(b, rows)
+    assert reused is not None and reused.problem is b and not ipopt._KEPT_NLP  # taken out while in use
+    rng = np.random.default_rng(2)
+    p = np.array([0.5, 0.5, 0.0])
+    for _ in range(2):
+        x = fresh.lift(b.x0 + rng.normal(scale=0.05, size=b.x0.size))
+        lam = rng.normal(size=fresh.ng)
+        outs = []
+        for nlp in (fresh, reused):
+            f, gf = np.zeros(1), np.zeros(nlp.nx)
+            g, jac = np.zeros(nlp.ng), np.zeros(nlp.jac_sp.nnz())
+            h = np.zeros(nlp.hess_sp.nnz())
+            nlp.grad_f(x, p, f, gf)
+            nlp.jac_g(x, p, g, jac)
+            nlp.hess_lag(x, p, np.ones(1), lam, h)
+            outs.append((f, gf, g, jac, h, nlp.g_value(x), nlp.lift(b.x0)))
+        for u, v in zip(*outs):
+            np.testing.assert_array_equal(u, v)
+    assert abs(StrideNLP(a, rows=rows).g_value(x)[:6] - reused.g_value(x)[:6]).max() > 1e-3  # the loads count
+    # another structure (another grid) is not served by the kept NLP, which goes
+    ipopt._keep_nlp(reused)
+    other = _problem(build_human_model(), dataclasses.replace(settings, nodes=5))
+    assert ipopt._kept_nlp(other, StrideNLP.bounded_rows(other, "all")) is None and not ipopt._KEPT_NLP
+    # nor is a step (its boundary rows move with the loads), and rebind refuses one outright
+    ipopt._keep_nlp(reused)
+    assert ipopt._kept_nlp(dataclasses.replace(b, boundary=object()), rows) is None
+    import pytest
+
+    with pytest.raises(ValueError, match="another structure"):
+        reused.rebind(other)

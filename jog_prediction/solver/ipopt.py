@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import gc
+import threading
 import time
 from dataclasses import dataclass
 from typing import Callable
@@ -22,7 +23,7 @@ from .blas_threads import single_blas_thread
 from .grid_transfer import carry_to_grid
 from .heap import retained_heap
 from .nlp import StrideNLP
-from .solution_cache import WarmStart
+from .solution_cache import WarmStart, structure_key
 
 
 @dataclass(frozen=True)
@@ -126,9 +127,47 @@ class _Instance:
         return self.solver("near") if self.has_near else self.warm
 
 
+# The last solve's last NLP, for the next solve of the same structure: a task that differs only in its loads (the
+# node functions take them as parameters) has the same index maps and patterns, whose build was ~0.8 s of a load
+# re-plan's set-up. Only the NLP is kept (its IPOPT solvers are built anew: their f and g embed the node
+# parameters). One at most, taken out while a solve uses it; a solve of another structure drops it before it builds
+# its own (the peak stays one NLP's).
+_KEPT_NLP: list = []  # [(key, StrideNLP)]
+_KEPT_LOCK = threading.Lock()
+
+
+def _nlp_key(problem: StrideProblem, rows: np.ndarray | None) -> tuple | None:
+    """What an NLP serves alike: the problem without its loads, its node functions and the rows IPOPT sees; None
+    for a step (its boundary rows move with the loads)."""
+    if problem.boundary is not None:
+        return None
+    return (structure_key(problem), tuple((id(g.function), g.times.tobytes()) for g in problem.groups),
+            None if rows is None else np.asarray(rows, dtype=np.int64).tobytes())
+
+
+def _kept_nlp(problem: StrideProblem, rows: np.ndarray | None) -> StrideNLP | None:
+    """The kept NLP rebound to ``problem`` if it has the same key, else None (and the kept one dropped)."""
+    key = _nlp_key(problem, rows)
+    with _KEPT_LOCK:
+        kept = _KEPT_NLP[:]
+        _KEPT_NLP.clear()
+    if kept and key is not None and kept[0][0] == key:
+        nlp = kept[0][1]
+        nlp.rebind(problem)
+        return nlp
+    return None
+
+
+def _keep_nlp(nlp: StrideNLP) -> None:
+    key = _nlp_key(nlp.problem, None if nlp.all_rows else nlp.kept)
+    if key is not None:
+        with _KEPT_LOCK:
+            _KEPT_NLP[:] = [(key, nlp)]
+
+
 def _instance(problem: StrideProblem, budget: float, report, rows: np.ndarray | None = None,
               near_mu_init: float = 0.0) -> _Instance:
-    nlp = StrideNLP(problem, rows=rows)
+    nlp = _kept_nlp(problem, rows) or StrideNLP(problem, rows=rows)
     X, w, f, g = nlp.expressions()
     lbg, ubg = nlp.bounds()
     opts = {f"ipopt.{k}": v for k, v in problem.settings.ipopt}
@@ -510,6 +549,7 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
             if key in summary.extra:
                 summary.extra[key.replace("cached_start", "refined_start")] = summary.extra.pop(key)
     final = WarmStart(x_full, lam_x, lam_g_full) if success else None
+    _keep_nlp(inst.nlp)
     return StrideSolution(x, summary, tuple(stage_x), final)
 
 

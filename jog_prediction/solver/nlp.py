@@ -333,7 +333,7 @@ class StrideNLP:
             raise ValueError("rows must be increasing indices into the constraint vector")
         self.kept = kept
         self.ng = int(kept.size)
-        self._all_rows = selected is None
+        self.all_rows = selected is None
         self.jac_sp, jsel = jac_sp_full.sub(kept.tolist(), list(range(self.nx)))
         self._jsel = np.asarray(jsel, dtype=np.int64)
         for gr in self.groups:  # a group none of whose rows are selected needs no Jacobian
@@ -416,6 +416,20 @@ class StrideNLP:
             assert np.all(self._starget >= 0)
         self._buffers = {}
         self._derivative_cache: dict[int, tuple[np.ndarray, tuple[np.ndarray, ...]]] = {}
+
+    def rebind(self, problem: StrideProblem) -> None:
+        """Serve ``problem`` from now on: one that differs from this NLP's only in its loads, which the node
+        functions take as parameters (the same functions, time grids, rows, objective and bounds), so the index
+        maps and patterns built above hold for it. ~0.8 s of a load re-plan's set-up (solver/ipopt.py)."""
+        old = self.problem
+        if (len(problem.groups) != len(old.groups) or problem.boundary is not None or old.boundary is not None
+                or any(a.function is not b.function or not np.array_equal(a.times, b.times)
+                       or a.params.shape != b.params.shape for a, b in zip(problem.groups, old.groups))):
+            raise ValueError("rebind: the problem has another structure (node functions, time grids or a step)")
+        self.problem = problem
+        for gr, grp in zip(self.groups, problem.groups):
+            gr.group, gr.params = grp, grp.params
+        self._derivative_cache.clear()
 
     # ---- helpers --------------------------------------------------------------------------------------
     def control_points(self, x: np.ndarray) -> np.ndarray:
@@ -510,11 +524,11 @@ class StrideNLP:
         return self._select(np.concatenate(parts + [self.Gc @ x]))
 
     def _select(self, g_full: np.ndarray) -> np.ndarray:
-        return g_full if self._all_rows else g_full[self.kept]
+        return g_full if self.all_rows else g_full[self.kept]
 
     def full_multipliers(self, lam_g: np.ndarray) -> np.ndarray:
         """Multipliers of the selected rows placed in the full constraint vector (0 elsewhere)."""
-        if self._all_rows:
+        if self.all_rows:
             return np.asarray(lam_g, dtype=float).ravel()
         out = np.zeros(self.ng_full)
         out[self.kept] = np.asarray(lam_g, dtype=float).ravel()
@@ -570,7 +584,7 @@ class StrideNLP:
             parts.append(G)
         nz[self._jc_target] += self._jc_vals
         out_g[:] = self._select(np.concatenate(parts + [self.Gc @ x]))
-        out_jac[:] = nz if self._all_rows else nz[self._jsel]
+        out_jac[:] = nz if self.all_rows else nz[self._jsel]
 
     def hess_lag(self, x, p, lam_f, lam_g, out_h):
         w1, w2 = float(p[0]), float(p[1])
@@ -666,7 +680,7 @@ class StrideNLP:
         for i in np.flatnonzero(self.track_mask):
             f1 = f1 + ca.mtimes(E[:, int(i)].T, ca.mtimes(ca.DM(Wt[i]), E[:, int(i)]))
         g = ca.vertcat(*gs, ca.mtimes(ca.DM(self.Gc), X))
-        if not self._all_rows:
+        if not self.all_rows:
             g = g[self.kept.tolist()]
         f = w[0] * f1 + w[1] * f2
         if self.sym_A is not None:
