@@ -16,8 +16,10 @@ help:
 setup:
 	@bash scripts/setup_env.sh
 
+# The suite runs the node functions on CasADi's SX virtual machine (the same values to the bit as the compiled
+# ones, which test_codegen.py checks): its many subjects and settings would each compile for minutes.
 test: setup
-	$(PY) -m pytest test -q --durations=25
+	JOG_PREDICTION_COMPILE=0 $(PY) -m pytest test -q --durations=25
 
 # The main job: the thesis's straight one-stride jog (config/tasks/straight_stride.yaml) solved end to end into
 # bags/straight_stride/ (rosbag2 MCAP), then audited and plotted into bags/figures/straight_stride/.

@@ -6,7 +6,8 @@ Prints the cost of one evaluation of the derivatives IPOPT calls on each stage's
 per stage, the total (the summary's wall time: set-up included) and the audit of the result (the tests'
 physics checks, recomputed with pinocchio), then the median total and the peak resident memory. A machine probe
 before and after (a fixed Python loop and matrix product) says how fast the machine was meanwhile. It reports what
-happened, converged or not.
+happened, converged or not. Where the node functions are compiled (config/solver.yaml compile_node_functions), the
+one-time compile is done and reported before the runs; JOG_PREDICTION_COMPILE=0 times the SX virtual machine.
 """
 from __future__ import annotations
 
@@ -28,7 +29,8 @@ from jog_prediction.analysis import audit_motion
 from jog_prediction.solver.blas_threads import single_blas_thread
 from jog_prediction.solver.heap import retained_heap
 from jog_prediction.solver.ipopt import load_ipopt_plugin, sample_motion, solve_stride
-from jog_prediction.solver.nlp import StrideNLP
+from jog_prediction.dynamics.codegen import compile_seconds
+from jog_prediction.solver.nlp import StrideNLP, node_compile_flags
 
 
 def _ms(f, n: int = 5) -> float:
@@ -94,7 +96,10 @@ def main() -> None:
     T, v = plan.stride_time_s, plan.speed_mps
     problem = build_stride_problem(human, plan, plan_reference(ref, plan, settings), ref.tracked, settings)
     build_s = time.perf_counter() - t0
-    nlp = StrideNLP(problem)
+    nlp = StrideNLP(problem)  # compiles the node functions where config/solver.yaml says so, once (then on disk)
+    flags = node_compile_flags(problem)
+    print(f"node functions: {'compiled, ' + ' '.join(flags) if flags else 'SX virtual machine'}; compiled in this "
+          f"process: {compile_seconds():.1f} s (the one-time cost; 0 when loaded from $JOG_PREDICTION_CACHE/codegen)")
     print(f"stride: L = {plan.step_length_m:.4f} m, T = {T:.4f} s, {nlp.nx} variables ({nlp.n_ctrl_vars} control "
           f"points + lifted ground wrenches and strength torques); problem built in {build_s:.2f} s")
     grids = {int(st.nodes or settings.nodes) for st in settings.stages}

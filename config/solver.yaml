@@ -137,6 +137,12 @@ formulation:
   # regularised it by 1e2-1e3 and took steps of ~1e-3 (the ground stage from the kinematic solution: infeasibility
   # 6.6 -> 6.2 in 40 iterations, 316 in all); with gauss_newton the same start reached 1e-4 in ~60 iterations.
   effort_hessian: gauss_newton
+  # The node functions and their derivatives as C (CasADi's code generation), compiled with these flags once per
+  # subject and settings and loaded from $JOG_PREDICTION_CACHE/codegen afterwards (dynamics/codegen.py); "": CasADi's
+  # SX virtual machine. The same values to the bit; at the last stage's 83 dynamic nodes the Jacobian took 9 ms
+  # instead of 63 and the Hessian 24 instead of 138 (session 23). The one-time compile is ~3 min with -O1 (-O0:
+  # ~1 min, and 27 / 54 ms). $JOG_PREDICTION_COMPILE overrides it ("0": off; the test suite runs without: make test).
+  compile_node_functions: "-O1"
   # A task solved from a cached solution (of itself, or of the same problem with other loads) runs the last stage
   # alone from there, near a solution already, where the exact Hessian's Newton steps converge and the Gauss-Newton
   # ones did not always: the cw stride with a 40 lb backpack from the unloaded one's solution was feasible after

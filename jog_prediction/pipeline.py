@@ -116,9 +116,10 @@ def _cache_of(cache: SolutionCache | None | bool) -> SolutionCache | None:
 
 
 def warm_up(task: JogTask, cache: SolutionCache | None | bool = True) -> float:
-    """Prepare, without solving, what a solve of ``task`` and of tasks with its subject and loads first builds:
-    IPOPT's plugin, the model, the node functions, their derivatives (the same for every stage's grid) and their
-    digests; and the index of the solution cache's files (``cache`` as in ``predict``).
+    """Prepare, without solving, what a solve of ``task`` and of tasks with its subject first builds: IPOPT's plugin,
+    the model, the node functions, their derivatives (the same for every stage's grid and every load; compiled once
+    per subject and settings where config/solver.yaml says so, minutes on a new machine) and their digests; and the
+    index of the solution cache's files (``cache`` as in ``predict``).
     Returns the seconds it took. The node calls it at start-up, so that its first request pays for the solve
     alone."""
     started = time.perf_counter()

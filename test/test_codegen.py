@@ -28,3 +28,46 @@ def test_compiled_inverse_dynamics_matches_and_is_cached(tmp_path, monkeypatch):
     other = SymbolicModel(build_human_model().model).inverse_dynamics_world_function(["l_sole", "r_sole"])
     codegen.compiled(other)
     assert len(list((tmp_path / "codegen").glob("*.so"))) == 2
+
+
+def test_the_compiled_node_functions_equal_the_sx_ones(tmp_path, monkeypatch):
+    """config/solver.yaml compile_node_functions: a node group's Jacobian and Hessian functions as compiled C
+    give the SX functions' values (the kinematic group here: the dynamic group's take minutes to compile, and
+    the same code path builds them), and the compiled set is kept apart from the SX one."""
+    monkeypatch.setenv("JOG_PREDICTION_CACHE", str(tmp_path))
+    from jog_prediction.formulation.settings import FormulationSettings
+    from jog_prediction.formulation.stride import build_stride_problem, plan_reference
+    from jog_prediction.gait.feet import FootLayout
+    from jog_prediction.gait.plan import make_gait_plan
+    from jog_prediction.reference import load_reference_stride
+    from jog_prediction.solver.nlp import _NodeFunctions, _node_functions_of
+
+    human = build_human_model()
+    plan = make_gait_plan(foot_layout=FootLayout.from_model(human))
+    ref = load_reference_stride(human)
+    settings = FormulationSettings.load(overrides={"nodes": 4, "control_points": 9, "kinematic_rate_hz": 50.0})
+    kin = build_stride_problem(human, plan, plan_reference(ref, plan, settings), ref.tracked, settings).groups[1]
+    sx = _node_functions_of(kin)
+    before = codegen.compile_seconds()
+    cc = _NodeFunctions(kin, ("-O1",))
+    assert codegen.compile_seconds() > before and len(list((tmp_path / "codegen").glob("*.so"))) == 2
+    # the Jacobian and the Hessian; the value function stays SX (IPOPT's interface differentiates f and g)
+    assert [f.class_name() for f in cc.functions] == ["SXFunction", "External", "External"]
+    assert {f.class_name() for f in sx.functions} == {"SXFunction"}
+    rng = np.random.default_rng(4)
+    for k in range(kin.times.size):
+        z, p = rng.normal(scale=0.5, size=165), kin.params[:, k]
+        lam, mu = rng.normal(size=sx.R), np.zeros(0)
+        for f_sx, f_cc, extra in zip(sx.functions, cc.functions, ([], [], [lam, mu])):
+            for x, y in zip(f_sx.call([z, p, *extra]), f_cc.call([z, p, *extra])):
+                np.testing.assert_array_equal(np.array(x), np.array(y))
+    assert _node_functions_of(kin, ("-O1",)) is not sx  # kept apart from the SX set
+
+
+def test_the_compile_setting_and_its_environment_override(monkeypatch):
+    monkeypatch.delenv(codegen.ENV, raising=False)
+    assert codegen.compile_flags("-O1") == ("-O1",) and codegen.compile_flags("") == ()
+    for value, flags in (("0", ()), ("off", ()), ("", ()), ("1", ("-O1",)),
+                         ("-O2 -march=native", ("-O2", "-march=native"))):
+        monkeypatch.setenv(codegen.ENV, value)
+        assert codegen.compile_flags("-O1") == flags

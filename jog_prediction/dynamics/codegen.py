@@ -9,7 +9,11 @@ import hashlib
 import os
 import shutil
 import subprocess
+import sys
 import tempfile
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import casadi as ca
@@ -30,24 +34,58 @@ def compiler() -> str:
     return cc
 
 
+ENV = "JOG_PREDICTION_COMPILE"
+_compile_s = 0.0  # seconds spent compiling in this process (the one-time cost, reported apart from solves)
+_lock = threading.Lock()
+
+
+def compile_flags(setting: str) -> tuple[str, ...]:
+    """The compiler flags to use: $JOG_PREDICTION_COMPILE if set ("0", "off" or "": none; "1" or "on": -O1;
+    anything else: the flags), else ``setting`` (config/solver.yaml; "": none, i.e. CasADi's SX virtual machine)."""
+    value = os.environ.get(ENV)
+    value = setting if value is None else value.strip()
+    if value.lower() in ("", "0", "off", "no", "false"):
+        return ()
+    if value.lower() in ("1", "on", "yes", "true"):
+        return ("-O1",)
+    return tuple(value.split())
+
+
+def compile_seconds() -> float:
+    """Seconds this process has spent compiling so far."""
+    return _compile_s
+
+
+def compiled_all(fns, flags: tuple[str, ...] = ("-O1",)) -> tuple[ca.Function, ...]:
+    """``compiled`` of each function, the compilers run two at a time (gcc uses one core)."""
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        return tuple(pool.map(lambda f: compiled(f, flags), fns))
+
+
 def compiled(fn: ca.Function, flags: tuple[str, ...] = ("-O1",)) -> ca.Function:
     """``fn`` as a compiled external Function with the same name, inputs and outputs."""
+    global _compile_s
     cc = compiler()
     key = hashlib.sha256((fn.serialize() + "|" + cc + "|" + " ".join(flags)).encode()).hexdigest()[:20]
     name = fn.name()
     lib = cache_dir() / f"{name}_{key}.so"
     if not lib.exists():
+        started = time.perf_counter()
+        print(f"jog_prediction: compiling {name} ({fn.n_instructions()} instructions, {' '.join(flags)}; once, then "
+              f"loaded from {cache_dir()})", file=sys.stderr, flush=True)
         with tempfile.TemporaryDirectory(dir=cache_dir()) as tmp:
-            cwd = os.getcwd()
-            try:
-                os.chdir(tmp)
-                fn.generate(f"{name}.c")
-            finally:
-                os.chdir(cwd)
+            # into the directory by prefix, not by changing the working directory: compiled_all runs two at a time
+            gen = ca.CodeGenerator(f"{name}.c")
+            gen.add(fn)
+            gen.generate(tmp + os.sep)
             out = Path(tmp) / f"{name}.so"
             res = subprocess.run([cc, "-shared", "-fPIC", *flags, "-o", str(out), str(Path(tmp) / f"{name}.c"), "-lm"],
                                  capture_output=True, text=True)
             if res.returncode != 0:
                 raise RuntimeError(f"compiling {name} failed: {res.stderr.strip()[:2000]}")
             os.replace(out, lib)  # atomic: concurrent processes never load a half-written library
+        took = time.perf_counter() - started
+        with _lock:
+            _compile_s += took
+        print(f"jog_prediction: compiled {name} in {took:.0f} s", file=sys.stderr, flush=True)
     return ca.external(name, str(lib))

@@ -19,10 +19,11 @@ import numpy as np
 from ..formulation.stride import StrideProblem, node_parameter_matrix, stride_turn, with_extra_nodes, with_nodes
 from ..model.joints import DOF_NAMES, NDOF
 from ..motion import Motion, SolveStage, SolveSummary
+from ..dynamics.codegen import compile_seconds
 from .blas_threads import single_blas_thread
 from .grid_transfer import carry_to_grid
 from .heap import retained_heap
-from .nlp import StrideNLP
+from .nlp import StrideNLP, node_compile_flags
 from .solution_cache import WarmStart, structure_key
 
 
@@ -141,7 +142,8 @@ def _nlp_key(problem: StrideProblem, rows: np.ndarray | None) -> tuple | None:
     for a step (its boundary rows move with the loads)."""
     if problem.boundary is not None:
         return None
-    return (structure_key(problem), tuple((id(g.function), g.times.tobytes()) for g in problem.groups),
+    return (structure_key(problem), node_compile_flags(problem),
+            tuple((id(g.function), g.times.tobytes()) for g in problem.groups),
             None if rows is None else np.asarray(rows, dtype=np.int64).tobytes())
 
 
@@ -300,6 +302,7 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
     if sum(s is not None for s in (warm, refine, mapped)) > 1:
         raise ValueError("a solve starts from one of a cached solution, a refinement and a mapped start")
     t_setup = time.perf_counter()
+    compiled_before = compile_seconds()
     budget = float(max_wall_time_s or problem.settings.max_wall_time_s)
     t_start = time.perf_counter()  # reset below: the limit counts from the first solver's set-up on
     state = {"stage": "", "t0": t_start}
@@ -535,7 +538,9 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
         stages=tuple(stages),
         n_variables=int(problem.n_variables),
         n_constraints=inst.ng,
-        extra={"setup_s": setup_s, "nodes": int(len(inst.problem.node_times)), "nlp_variables": int(inst.nlp.nx),
+        # compile_s: the one-time compile of node functions not on disk yet, within setup_s (solver/nlp.py)
+        extra={"setup_s": setup_s, "compile_s": compile_seconds() - compiled_before,
+               "nodes": int(len(inst.problem.node_times)), "nlp_variables": int(inst.nlp.nx),
                "cached_start": "used" if start is not None or mapped is not None else "none",
                **({"cached_start_mapped_from": mapped.origin} if mapped is not None else {}),
                **({"cached_start_violation": start_violation,

@@ -28,6 +28,7 @@ import weakref
 import casadi as ca
 import numpy as np
 
+from ..dynamics.codegen import compile_flags, compiled_all
 from ..formulation.stride import StrideProblem, linear_rows
 from ..model.joints import NDOF
 from ..object_cache import ObjectCache
@@ -96,7 +97,7 @@ class _NodeFunctions:
     and their patterns. They depend on the group's function only, not on its time grid: the stages of a solve
     share them (building them took ~0.5 s per stage)."""
 
-    def __init__(self, group):
+    def __init__(self, group, flags: tuple[str, ...] = ()):
         nw = group.n_lift
         z = ca.SX.sym("z", NZ)
         w = ca.SX.sym("w", nw)
@@ -134,6 +135,13 @@ class _NodeFunctions:
         self.functions = (ca.Function(f"{name}_val", ins, [g, effort]),
                           ca.Function(f"{name}_jac", ins, jac_out),
                           ca.Function(f"{name}_hess", ins + [lam, mu], [hess]))
+        if flags:
+            # CasADi's C code of the same expressions, compiled once per subject and settings and cached on disk
+            # (dynamics/codegen.py): the same values to the bit, the dynamic node's Jacobian 63 -> 9 ms and its
+            # Hessian 138 -> 24 ms for 83 nodes with -O1 (which took 45 and 143 s to compile; session 23). The value
+            # function stays SX: IPOPT's CasADi interface differentiates the NLP's f and g, which call it, when it
+            # builds its solver (a compiled function has no derivatives), and it is cheap (1-2 ms a grid).
+            self.functions = (self.functions[0], *compiled_all(self.functions[1:], flags))
         self.jac_sp_node = jac.sparsity()
         # A group with lifted variables is assembled from dense node Hessians (see hess_lag) over z and the
         # leading lifted entries that have second derivatives (the ground wrench: the lifted torques enter every
@@ -163,14 +171,22 @@ class _NodeFunctions:
 _BUILT: ObjectCache[_NodeFunctions] = ObjectCache(kept=4)
 
 
-def _node_functions_of(group) -> _NodeFunctions:
-    return _BUILT.get(group.function, lambda: _NodeFunctions(group))
+def _node_functions_of(group, flags: tuple[str, ...] = ()) -> _NodeFunctions:
+    return _BUILT.get(group.function, lambda: _NodeFunctions(group, flags), tuple(flags))
+
+
+def node_compile_flags(problem: StrideProblem) -> tuple[str, ...]:
+    """The compiler flags of ``problem``'s node functions (config/solver.yaml compile_node_functions, or
+    $JOG_PREDICTION_COMPILE); () for the SX virtual machine."""
+    return compile_flags(problem.settings.compile_node_functions)
 
 
 def prepare_derivatives(problem: StrideProblem) -> None:
-    """Build (and keep) the derivative functions of ``problem``'s node functions, for every time grid."""
+    """Build (and keep) the derivative functions of ``problem``'s node functions, for every time grid (and compile
+    them where they are compiled and not on disk yet)."""
+    flags = node_compile_flags(problem)
     for grp in problem.groups:
-        _node_functions_of(grp)
+        _node_functions_of(grp, flags)
 
 
 class _Group:
@@ -182,7 +198,7 @@ class _Group:
     """
 
     def __init__(self, group, basis, n: int, row_offset: int, col_offset: int, threads: int,
-                 gauss_newton_effort: bool = False):
+                 gauss_newton_effort: bool = False, flags: tuple[str, ...] = ()):
         self.group = group
         self.N = N = len(group.times)
         self.params = group.params
@@ -207,7 +223,7 @@ class _Group:
 
         self.nw = nw = group.n_lift
         self.col_offset = col_offset
-        built = _node_functions_of(group)
+        built = _node_functions_of(group, flags)
         self.R = R = built.R
         self.numeric_effort, self.n_tau, self.jt_flat = built.numeric_effort, built.n_tau, built.jt_flat
         self.gauss_newton_effort = bool(gauss_newton_effort)
@@ -277,7 +293,8 @@ class StrideNLP:
         col = self.n_ctrl_vars
         for grp in problem.groups:
             gr = _Group(grp, problem.basis, n, offset, col, threads,
-                        gauss_newton_effort=problem.settings.effort_hessian == "gauss_newton")
+                        gauss_newton_effort=problem.settings.effort_hessian == "gauss_newton",
+                        flags=node_compile_flags(problem))
             self.groups.append(gr)
             offset += gr.R * gr.N
             col += gr.N * gr.nw

@@ -62,9 +62,11 @@ def cache_root() -> Path:
 
 
 def _what_it_solves(problem: StrideProblem):
-    """The problem's settings without how a solve runs: the time limit and the cached start's own options."""
+    """The problem's settings without how a solve runs: the time limit, the cached start's own options and whether the
+    node functions are compiled (the same values to the bit: solver/nlp.py)."""
     return dataclasses.replace(problem.settings, max_wall_time_s=0.0, cached_start_effort_hessian="",
-                               cached_start_max_iter=0, cached_start_mu_init=0.0, cached_start_near_violation=0.0)
+                               cached_start_max_iter=0, cached_start_mu_init=0.0, cached_start_near_violation=0.0,
+                               compile_node_functions="")
 
 
 def _hash(texts: Sequence[str], blobs: Iterable[bytes]) -> str:
