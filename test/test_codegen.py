@@ -71,3 +71,23 @@ def test_the_compile_setting_and_its_environment_override(monkeypatch):
                          ("-O2 -march=native", ("-O2", "-march=native"))):
         monkeypatch.setenv(codegen.ENV, value)
         assert codegen.compile_flags("-O1") == flags
+
+
+def test_without_a_compiler_the_node_functions_run_uncompiled_and_say_why(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("JOG_PREDICTION_CACHE", str(tmp_path))
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-compiler"))
+    from jog_prediction.formulation.settings import FormulationSettings
+    from jog_prediction.formulation.stride import build_stride_problem, plan_reference
+    from jog_prediction.gait.feet import FootLayout
+    from jog_prediction.gait.plan import make_gait_plan
+    from jog_prediction.reference import load_reference_stride
+    from jog_prediction.solver.nlp import _NodeFunctions
+
+    human = build_human_model()
+    plan = make_gait_plan(foot_layout=FootLayout.from_model(human))
+    ref = load_reference_stride(human)
+    settings = FormulationSettings.load(overrides={"nodes": 4, "control_points": 9, "kinematic_rate_hz": 50.0})
+    kin = build_stride_problem(human, plan, plan_reference(ref, plan, settings), ref.tracked, settings).groups[1]
+    built = _NodeFunctions(kin, ("-O1",))
+    assert [f.class_name() for f in built.functions] == ["SXFunction"] * 3
+    assert "run uncompiled" in capsys.readouterr().err

@@ -23,6 +23,7 @@ stride) is ||A x - b||^2, quadratic too. (w1, w2, w3) are the NLP parameters, so
 """
 from __future__ import annotations
 
+import sys
 import weakref
 
 import casadi as ca
@@ -141,7 +142,11 @@ class _NodeFunctions:
             # Hessian 138 -> 24 ms for 83 nodes with -O1 (which took 45 and 143 s to compile; session 23). The value
             # function stays SX: IPOPT's CasADi interface differentiates the NLP's f and g, which call it, when it
             # builds its solver (a compiled function has no derivatives), and it is cheap (1-2 ms a grid).
-            self.functions = (self.functions[0], *compiled_all(self.functions[1:], flags))
+            try:
+                self.functions = (self.functions[0], *compiled_all(self.functions[1:], flags))
+            except (RuntimeError, OSError) as exc:  # no compiler, or it failed: the SX functions, which are exact
+                print(f"jog_prediction: the node functions of {name} run uncompiled: {exc}", file=sys.stderr,
+                      flush=True)
         self.jac_sp_node = jac.sparsity()
         # A group with lifted variables is assembled from dense node Hessians (see hess_lag) over z and the
         # leading lifted entries that have second derivatives (the ground wrench: the lifted torques enter every
