@@ -57,13 +57,21 @@ def compile_seconds() -> float:
 
 
 def compiled_all(fns, flags: tuple[str, ...] = ("-O1",)) -> tuple[ca.Function, ...]:
-    """``compiled`` of each function, the compilers run two at a time (gcc uses one core)."""
+    """``compiled`` of each function, the compilers run two at a time (gcc uses one core); the compile time counted
+    is the batch's wall time."""
+    global _compile_s
+    started, spent = time.perf_counter(), []
     with ThreadPoolExecutor(max_workers=2) as pool:
-        return tuple(pool.map(lambda f: compiled(f, flags), fns))
+        out = tuple(pool.map(lambda f: compiled(f, flags, spent), fns))
+    if spent:
+        with _lock:
+            _compile_s += time.perf_counter() - started
+    return out
 
 
-def compiled(fn: ca.Function, flags: tuple[str, ...] = ("-O1",)) -> ca.Function:
-    """``fn`` as a compiled external Function with the same name, inputs and outputs."""
+def compiled(fn: ca.Function, flags: tuple[str, ...] = ("-O1",), spent: list | None = None) -> ca.Function:
+    """``fn`` as a compiled external Function with the same name, inputs and outputs. The compile's seconds go to
+    ``compile_seconds()``, or (compiled_all) to ``spent``."""
     global _compile_s
     cc = compiler()
     key = hashlib.sha256((fn.serialize() + "|" + cc + "|" + " ".join(flags)).encode()).hexdigest()[:20]
@@ -85,7 +93,10 @@ def compiled(fn: ca.Function, flags: tuple[str, ...] = ("-O1",)) -> ca.Function:
                 raise RuntimeError(f"compiling {name} failed: {res.stderr.strip()[:2000]}")
             os.replace(out, lib)  # atomic: concurrent processes never load a half-written library
         took = time.perf_counter() - started
-        with _lock:
-            _compile_s += took
+        if spent is not None:
+            spent.append(took)
+        else:
+            with _lock:
+                _compile_s += took
         print(f"jog_prediction: compiled {name} in {took:.0f} s", file=sys.stderr, flush=True)
     return ca.external(name, str(lib))
