@@ -85,7 +85,8 @@ def main() -> None:
     spin = threading.Thread(target=executor.spin, daemon=True)
     spin.start()
     try:
-        deadline = time.monotonic() + 60
+        # its start-up warm-up compiles the node functions on a machine that has not yet (minutes, once)
+        deadline = time.monotonic() + args.timeout_s
         while not (node.count_subscribers(T.TASK.name) > 0 and node.count_publishers(T.STATUS.name) > 0):
             if time.monotonic() > deadline or node_proc.poll() is not None:
                 raise SystemExit(f"the node did not come up; its log:\n{open(work / 'node.log').read()}")
