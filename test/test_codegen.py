@@ -91,3 +91,19 @@ def test_without_a_compiler_the_node_functions_run_uncompiled_and_say_why(tmp_pa
     built = _NodeFunctions(kin, ("-O1",))
     assert [f.class_name() for f in built.functions] == ["SXFunction"] * 3
     assert "run uncompiled" in capsys.readouterr().err
+
+
+def test_a_compile_setting_that_is_not_text_is_refused_at_load(tmp_path):
+    import pytest
+    import yaml
+
+    from jog_prediction.formulation.settings import FormulationSettings
+    from jog_prediction.resources import config_path
+
+    cfg = yaml.safe_load(open(config_path("solver.yaml")))
+    assert FormulationSettings.load().compile_node_functions == cfg["formulation"]["compile_node_functions"]
+    cfg["formulation"]["compile_node_functions"] = True
+    path = tmp_path / "solver.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    with pytest.raises(ValueError, match="compile_node_functions must be the compiler flags as text"):
+        FormulationSettings.load(str(path))

@@ -196,6 +196,9 @@ class FormulationSettings:
         if kwargs.get("reference_time_alignment", "events") not in ("events", "uniform"):
             raise ValueError("config/solver.yaml: reference_time_alignment must be 'events' or 'uniform', got "
                              f"{kwargs['reference_time_alignment']!r}")
+        if not isinstance(kwargs.get("compile_node_functions", ""), str):
+            raise ValueError("config/solver.yaml: compile_node_functions must be the compiler flags as text (\"-O1\"; "
+                             f"\"\": not compiled), got {kwargs['compile_node_functions']!r}")
         for key in ("effort_hessian", "cached_start_effort_hessian"):
             if kwargs.get(key, "exact") not in ("exact", "gauss_newton"):
                 raise ValueError(f"config/solver.yaml: {key} must be 'exact' or 'gauss_newton', got {kwargs[key]!r}")
