@@ -65,7 +65,7 @@ def _failure(task: JogTask, message: str, started: float, **extra) -> Prediction
 @functools.lru_cache(maxsize=4)
 def _human_model(subject: Subject, loads: Loads) -> HumanModel:
     """The model of a subject with loads, kept for the next tasks (0.07 s a build; the node functions are built
-    once per subject, with the loads as their parameters: formulation/stride.py)."""
+    once, with the subject and the loads as their parameters: formulation/stride.py)."""
     return build_human_model(subject, loads)
 
 
@@ -118,7 +118,7 @@ def _cache_of(cache: SolutionCache | None | bool) -> SolutionCache | None:
 def warm_up(task: JogTask, cache: SolutionCache | None | bool = True) -> float:
     """Prepare, without solving, what a solve of ``task`` and of tasks with its subject first builds: IPOPT's plugin,
     the model, the node functions, their derivatives (the same for every stage's grid and every load; compiled once
-    per subject and settings where config/solver.yaml says so, minutes on a new machine) and their digests; and the
+    per machine and settings where config/solver.yaml says so, for every subject, minutes on a new machine) and their digests; and the
     index of the solution cache's files (``cache`` as in ``predict``).
     Returns the seconds it took. The node calls it at start-up, so that its first request pays for the solve
     alone."""

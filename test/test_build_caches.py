@@ -1,6 +1,6 @@
-"""What a problem build keeps in-process for the next one (parsed config files, the node functions of a model,
-their derivatives) is reused only while its inputs are the same: an edited file, another subject or other
-settings get their own (another load of the same subject shares the node functions: the loads are their parameters)."""
+"""What a problem build keeps in-process for the next one (parsed config files, the node functions, their
+derivatives) is reused only while its inputs are the same: an edited file or other settings get their own (every
+subject and load shares the node functions: the subject's numbers and the loads are their parameters)."""
 from __future__ import annotations
 
 import dataclasses
@@ -35,9 +35,9 @@ def _problem(human, settings):
     return build_stride_problem(human, plan, plan_reference(ref, plan, settings), ref.tracked, settings)
 
 
-def test_node_functions_are_shared_by_subject_and_settings_only():
-    """The loads are parameters of the node functions (formulation/stride.py): every load of a subject shares them,
-    and its rows differ through those parameters."""
+def test_node_functions_are_shared_by_every_subject_and_load_and_differ_by_settings():
+    """The subject's numbers and the loads are parameters of the node functions (formulation/stride.py): every
+    subject and load shares them, and its rows differ through those parameters."""
     from jog_prediction.model import Subject
 
     settings = FormulationSettings.load(overrides={"nodes": 4, "control_points": 9, "kinematic_rate_hz": 50.0})
@@ -52,11 +52,12 @@ def test_node_functions_are_shared_by_subject_and_settings_only():
     # the loaded model's dynamics differ: its rows at the same point are not the unloaded ones
     x = StrideNLP(a).lift(a.x0)
     assert abs(StrideNLP(loaded).g_value(x)[:6] - StrideNLP(a).g_value(x)[:6]).max() > 1e-3
-    # the same subject's model built again shares them; another subject has its own
+    # the same subject's model built again shares them, and so does another subject, whose rows are its own
     again = _problem(build_human_model(), settings)
     assert again.groups[0].function is a.groups[0].function
-    heavier = _problem(build_human_model(Subject(mass_kg=human.subject.mass_kg + 5.0)), settings)
-    assert heavier.groups[0].function is not a.groups[0].function
+    other = _problem(build_human_model(Subject(stature_m=1.7, mass_kg=human.subject.mass_kg + 5.0)), settings)
+    assert other.groups[0].function is a.groups[0].function and other.groups[1].function is a.groups[1].function
+    assert abs(StrideNLP(other).g_value(x)[:6] - StrideNLP(a).g_value(x)[:6]).max() > 1e-3
 
 
 def test_derivatives_are_built_once_per_group_function():
@@ -67,7 +68,7 @@ def test_derivatives_are_built_once_per_group_function():
     assert all(g1.node_functions is g2.node_functions for g1, g2 in zip(first.groups, second.groups))
     del first, second
     gc.collect()
-    # bounded: at most two subjects' (or settings') groups are kept
+    # bounded: at most two settings' groups are kept
     assert len(nlp_module._BUILT) <= nlp_module._BUILT.kept
 
 

@@ -151,3 +151,57 @@ def test_the_loads_as_added_inertias_of_the_unloaded_model_equal_the_loaded_mode
         SymbolicModel(base.model, {base.load_joints["backpack"]: P[:9]})
     with pytest.raises(ValueError, match="centre of mass"):
         sym_p.center_of_mass_function()
+
+
+def test_one_parametric_model_is_every_subjects_model():
+    """The subject's numbers as inputs (ModelConstants): the expressions built once from the default subject's
+    model, fed another subject's numbers (shorter, lighter, female; taller, heavier), are pinocchio's RNEA and
+    frame positions of that subject's own model."""
+    import casadi as ca
+
+    from jog_prediction.dynamics.symbolic import ModelConstants
+    from jog_prediction.model import Subject
+
+    base = build_human_model()
+    layout = ModelConstants.of(base.model)
+    C = ca.SX.sym("C", layout.size)
+    sym_c = SymbolicModel(base.model, constants=(layout, C))
+    f = sym_c.inverse_dynamics_function()
+    kin = sym_c.frame_kinematics_function(FEET)
+    assert f.name_in()[-1] == "constants"
+    for subject in (Subject(stature_m=1.62, mass_kg=58.0, sex="female"), Subject(stature_m=1.92, mass_kg=104.0)):
+        other = build_human_model(subject)
+        values = layout.values(other.model)
+        assert not np.allclose(values, layout.values(base.model))
+        m, d = other.model, other.model.createData()
+        for q, v, a, F in _states(5, seed=7):
+            fext = [pin.Force.Zero()] + [pin.Force(F[:, i]) for i in range(55)]
+            ref = pin.rnea(m, d, q, v, a, fext)
+            got = np.array(f(q, v, a, F, values)).ravel()
+            assert np.max(np.abs(ref - got)) < 1e-9 * max(1.0, np.max(np.abs(ref)))
+            pin.framesForwardKinematics(m, d, q)
+            pos = np.array(kin(q, v, values)[0])
+            for k, name in enumerate(FEET):
+                np.testing.assert_allclose(pos[:, k], d.oMf[m.getFrameId(name)].translation, atol=1e-12)
+    with pytest.raises(ValueError, match="centre of mass"):
+        sym_c.center_of_mass_function()
+
+
+def test_a_model_that_does_not_fit_a_layout_is_refused_and_round_off_zeros_fit():
+    from jog_prediction.dynamics.symbolic import ModelConstants
+
+    base = build_human_model()
+    layout = ModelConstants.of(base.model)
+    with pytest.raises(ValueError, match="tree, joints or frames"):  # a load adds a frame
+        layout.values(build_human_model(loads=Loads(backpack_kg=10.0)).model)
+    moved = base.model.copy()
+    jid = moved.getJointId("RightKnee_ExtensionFlexion")  # its placement is straight down the thigh: x is zero
+    assert moved.jointPlacements[jid].translation[0] == 0.0
+    placement = moved.jointPlacements[jid].copy()
+    placement.translation = placement.translation + np.array([1e-17, 0.0, 0.0])
+    moved.jointPlacements[jid] = placement
+    np.testing.assert_array_equal(layout.values(moved), layout.values(base.model))  # round-off: a zero
+    placement.translation = placement.translation + np.array([0.01, 0.0, 0.0])
+    moved.jointPlacements[jid] = placement
+    with pytest.raises(ValueError, match="where the layout has zeros"):
+        layout.values(moved)

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from jog_prediction.formulation.settings import FormulationSettings
-from jog_prediction.formulation.stride import (N_NODE_PARAMS, build_stride_problem, node_parameter_matrix,
+from jog_prediction.formulation.stride import (N_LOAD_PARAMS, N_NODE_PARAMS, build_stride_problem, node_parameter_matrix,
                                               node_parameters, plan_reference, split_ground_wrench)
 from jog_prediction.gait.feet import FootLayout
 from jog_prediction.gait.plan import make_gait_plan
@@ -501,8 +501,9 @@ def test_double_support_cop_rows_keep_each_foot_centre_of_pressure_on_its_own_fo
     assert any(bounded) and not all(bounded)
     assert np.all(dyn.lbg[sl][:, bounded] == 0.0) and np.all(np.isneginf(dyn.lbg[sl][:, ~np.array(bounded)]))
     t = next(t for t, b in zip(dyn.times, bounded) if b)
-    p = node_parameter_matrix(prob.human, plan, [t], s)[:, 0]  # the support's, then the loads' (none here)
-    assert np.array_equal(p[:N_NODE_PARAMS], node_parameters(plan, t, s)) and not p[N_NODE_PARAMS:].any()
+    p = node_parameter_matrix(prob.human, plan, [t], s)[:, 0]  # the support's, the loads' (none here), the subject's
+    assert np.array_equal(p[:N_NODE_PARAMS], node_parameters(plan, t, s))
+    assert not p[N_NODE_PARAMS:N_NODE_PARAMS + N_LOAD_PARAMS].any()
     cL, cR, e = p[0:2], p[2:4], p[8:10]
     lo, hi, half_w = p[14], p[15], p[16]
     # the foot centres are the loaded points' mean: the whole sole, heel to toe, is within [lo, hi] of each
@@ -647,9 +648,11 @@ def test_a_stronger_subjects_torque_rows_and_effort_normalisation_use_its_streng
     rng = np.random.default_rng(11)
     q = prob.x0.reshape(NDOF, -1)[:, 0] + rng.normal(scale=0.1, size=NDOF)
     v, a = rng.normal(scale=2.0, size=NDOF), rng.normal(scale=10.0, size=NDOF)
-    p, w = dyn.params[:, 0], np.array([10.0, -5.0, 800.0, 3.0, -4.0, 1.0])
+    # the subject is a parameter of the node functions: the same function, the strong subject's parameters
+    p, p2, w = dyn.params[:, 0], dyn2.params[:, 0], np.array([10.0, -5.0, 800.0, 3.0, -4.0, 1.0])
+    assert dyn2.function is dyn.function and not np.array_equal(p2, p)
     g1, t1 = (np.array(x).ravel() for x in dyn.function(q, v, a, p, _lifted(dyn, q, v, a, p, w)))
-    g2, t2 = (np.array(x).ravel() for x in dyn2.function(q, v, a, p, _lifted(dyn2, q, v, a, p, w)))
+    g2, t2 = (np.array(x).ravel() for x in dyn2.function(q, v, a, p2, _lifted(dyn2, q, v, a, p2, w)))
     assert np.abs(t1).max() > 0.01
     np.testing.assert_allclose(t2, t1, rtol=1e-9, atol=1e-12)
     # the same torque, measured against limits twice as wide: (2 tau - (U + L)) / (U - L)
@@ -1216,9 +1219,11 @@ def test_every_load_of_a_subject_shares_its_node_functions_and_the_loads_reach_t
                                   prob.settings)
     for g0, g1 in zip(prob.groups, loaded.groups):
         assert g1.function is g0.function
+        loads = slice(N_NODE_PARAMS, N_NODE_PARAMS + N_LOAD_PARAMS)
         np.testing.assert_array_equal(g1.params[:N_NODE_PARAMS], g0.params[:N_NODE_PARAMS])
-        assert not g0.params[N_NODE_PARAMS:].any()
-        assert np.all(g1.params[N_NODE_PARAMS:] == human.load_dynamic_parameters()[:, None])
+        np.testing.assert_array_equal(g1.params[loads.stop:], g0.params[loads.stop:])  # the same subject
+        assert not g0.params[loads].any()
+        assert np.all(g1.params[loads] == human.load_dynamic_parameters()[:, None])
     assert loaded.sample_function is prob.sample_function
     dyn = loaded.groups[0]
     rng = np.random.default_rng(5)
@@ -1234,3 +1239,62 @@ def test_every_load_of_a_subject_shares_its_node_functions_and_the_loads_reach_t
     tau_loaded = pin.rnea(human.model, human.model.createData(), q, v, a)
     tau_unloaded = pin.rnea(prob.human.model, prob.human.model.createData(), q, v, a)
     assert abs(tau_loaded[2] - tau_unloaded[2]) > 50.0  # the loads weigh in at this state
+
+
+def test_every_subject_shares_the_node_functions_and_its_numbers_reach_them(small_problem):
+    """The subject is a parameter of the node functions too (its model's numbers, torque limits, weight): another
+    stature, mass, sex and strength get the default subject's very functions, and what they give is that
+    subject's, recomputed here with pinocchio from its own model: the torques with the feet's wrenches applied,
+    the ground wrench rows, the static torque rows against its own limits."""
+    import pinocchio as pin
+
+    from jog_prediction.formulation.stride import FOOT_BODY_FRAMES, _cached_node_functions, subject_parameters
+    from jog_prediction.model import Subject
+    from jog_prediction.model.limits import load_torque_limits
+
+    prob = small_problem
+    other = Subject(stature_m=1.62, mass_kg=58.0, sex="female", strength_scale=1.2)
+    human = build_human_model(other)
+    dyn_rows, dyn_fn, _, kin_fn, sample_fn = _cached_node_functions(human, prob.settings)
+    assert dyn_fn is prob.groups[0].function and kin_fn is prob.groups[1].function
+    assert sample_fn is prob.sample_function
+    assert subject_parameters(other)[0] is subject_parameters(prob.human.subject)[0]
+    plan, s = prob.plan, prob.settings
+    t = next(t for t in prob.groups[0].times if len(plan.stance_feet(t)) == 2)  # both feet carry a wrench
+    p = node_parameter_matrix(human, plan, [t], s)[:, 0]
+    assert not np.array_equal(p, node_parameter_matrix(prob.human, plan, [t], s)[:, 0])
+    rng = np.random.default_rng(11)
+    q = prob.x0.reshape(NDOF, -1)[:, 0] + rng.normal(scale=0.02, size=NDOF)  # near the start, so both feet bear
+    v, a = rng.normal(scale=0.2, size=NDOF), rng.normal(scale=1.0, size=NDOF)
+    tau, WL, WR, W = (np.array(x).ravel() for x in sample_fn(q, v, a, p))
+    model, data = human.model, human.model.createData()
+    bw = human.body_weight_n
+    np.testing.assert_allclose(W[:3], pin.rnea(model, data, q, v, a)[:3], rtol=1e-9, atol=1e-6)
+    np.testing.assert_allclose(WL + WR, W, rtol=1e-12, atol=1e-9)
+    assert min(np.linalg.norm(WL[:3]), np.linalg.norm(WR[:3])) > 0.05 * bw, (WL, WR)
+    pin.forwardKinematics(model, data, q)
+    fext = [pin.Force.Zero() for _ in range(model.njoints)]
+    for side, Wf in (("left", WL), ("right", WR)):
+        jid = model.frames[model.getFrameId(FOOT_BODY_FRAMES[side])].parentJoint
+        fext[jid] = data.oMi[jid].actInv(pin.Force(Wf[:3], Wf[3:]))
+    tau_pin = pin.rnea(model, data, q, v, a, fext)
+    np.testing.assert_allclose(tau[6:], tau_pin[6:], rtol=1e-9, atol=1e-6)
+    np.testing.assert_allclose(tau[:6], 0.0, atol=1e-6)  # the feet's wrenches balance the root chain
+    # the function's rows at the state where w is the motion's own wrench and torques
+    torque = load_torque_limits(other.mass_kg, strength_scale=other.strength_scale)
+    strength_idx = subject_parameters(other)[0].strength_dofs
+    effort = np.array([max(abs(torque.lower[i]), abs(torque.upper[i])) for i in strength_idx])
+    w = np.concatenate([W / bw, tau_pin[list(strength_idx)] / effort])
+    g = np.array(dyn_fn(q, v, a, p, w)[0]).ravel()
+    np.testing.assert_allclose(g[dyn_rows.slice("ground_wrench")], 0.0, atol=1e-9)
+    np.testing.assert_allclose(g[dyn_rows.slice("strength_torque")], 0.0, atol=1e-9)
+    static = [int(i) for i in torque.actuated_indices if int(i) not in strength_idx]
+    lo, hi = torque.lower[static], torque.upper[static]
+    np.testing.assert_allclose(g[dyn_rows.slice("torque_static")], (2 * tau_pin[static] - (hi + lo)) / (hi - lo),
+                               rtol=1e-9, atol=1e-9)
+    # the contact points: the kinematic function's heights are the subject's frames' (its shorter feet)
+    gk = np.array(kin_fn(q, v, a, p, np.zeros(0))[0]).ravel()
+    pin.updateFramePlacements(model, data)
+    from jog_prediction.formulation.stride import CONTACT_FRAMES
+    heights = [data.oMf[model.getFrameId(f)].translation[2] for f in CONTACT_FRAMES]
+    np.testing.assert_allclose(gk[:len(CONTACT_FRAMES)], heights, rtol=1e-12, atol=1e-12)

@@ -60,7 +60,7 @@ def main(argv: list[str] | None = None) -> int:
     cached = result.summary.extra.get("cached_start", "none")
     if result.summary.extra.get("compile_s", 0.0) > 0.0:  # the one-time cost, within the solve time reported
         print(f"jog-predict: {result.summary.extra['compile_s']:.0f} s of the solve compiled the node functions (once "
-              "per subject and settings; later solves load them)", file=sys.stderr)
+              "per machine and settings, every subject and load alike; later solves load them)", file=sys.stderr)
     if "unloaded_first" in result.summary.extra:
         print(f"jog-predict: nothing stored to start from: the task without its loads "
               f"{result.summary.extra['unloaded_first']}, then this one from its solution" +

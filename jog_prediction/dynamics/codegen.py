@@ -1,7 +1,8 @@
 """C code generation of CasADi Functions, compiled with the system C compiler and cached on disk.
 
 The cache key is a hash of the Function's serialised expression graph plus the compiler flags, so a changed
-model (another subject, a load) or formulation compiles once and is reused by every later process.
+formulation or model tree compiles once and is reused by every later process (the subject and the loads are
+inputs of the node functions, not part of their graph: formulation/stride.py).
 """
 from __future__ import annotations
 

@@ -71,6 +71,71 @@ def _tree(model: pin.Model) -> list[_Joint]:
     return joints
 
 
+_INERTIA_ENTRIES = ((0, 0), (0, 1), (1, 1), (0, 2), (1, 2), (2, 2))  # the symmetric tensor's upper triangle
+# A number this small (SI: m, kg, kg m^2) is a zero that round-off left: a CoM that is on its joint's axis for one
+# subject is 1e-17 m off it for another (a foot's rest after its toes are taken out), and must not make a layout.
+_ROUND_OFF_ZERO = 1e-12
+
+
+def _model_numbers(model: pin.Model) -> dict[tuple[str, str, int], float]:
+    """Every number of a model tree that the expressions use, by (what, whose, component): each joint's placement
+    translation, its body's mass, CoM and rotational inertia about the CoM, each frame's translation."""
+    out: dict[tuple[str, str, int], float] = {}
+    for i in range(1, model.njoints):
+        name = model.names[i]
+        M, I = model.jointPlacements[i], model.inertias[i]
+        out.update({("placement", name, c): float(M.translation[c]) for c in range(3)})
+        out[("mass", name, 0)] = float(I.mass)
+        out.update({("com", name, c): float(I.lever[c]) for c in range(3)})
+        out.update({("inertia", name, k): float(I.inertia[r, c]) for k, (r, c) in enumerate(_INERTIA_ENTRIES)})
+    for fr in model.frames:
+        out.update({("frame", fr.name, c): float(fr.placement.translation[c]) for c in range(3)})
+    return out
+
+
+def _model_structure(model: pin.Model) -> tuple:
+    """What a model's expressions are built from besides its numbers: the tree, the joints' types and axes, the
+    placements' rotations, the frames' parents and rotations, gravity."""
+    joints = tuple((model.names[i], int(model.parents[i]), model.joints[i].shortname(),
+                    np.array(model.jointPlacements[i].rotation).tobytes()) for i in range(1, model.njoints))
+    frames = tuple((fr.name, int(fr.parentJoint), np.array(fr.placement.rotation).tobytes()) for fr in model.frames)
+    return joints, frames, np.array(model.gravity.linear).tobytes()
+
+
+@dataclass(frozen=True)
+class ModelConstants:
+    """Where a model's numbers sit in a parameter vector, so that one set of expressions serves every model of the
+    same tree: a subject's segment lengths, masses and inertias become inputs (formulation/stride.py), and a new
+    subject builds (and compiles) no functions. The entries are the numbers that are not zero in the model the
+    layout was taken from; the zeros stay constants, so the expressions fold them away as with numbers (the values
+    agree to round-off: with numbers CasADi also folds products of constants, in another order). A model fits the
+    layout when it has the same structure and no number that is not zero where the layout's is."""
+
+    structure: tuple
+    entries: tuple[tuple[str, str, int], ...]
+
+    @classmethod
+    def of(cls, model: pin.Model) -> "ModelConstants":
+        numbers = _model_numbers(model)
+        return cls(_model_structure(model), tuple(k for k, v in numbers.items() if abs(v) > _ROUND_OFF_ZERO))
+
+    @property
+    def size(self) -> int:
+        return len(self.entries)
+
+    def values(self, model: pin.Model) -> np.ndarray:
+        """The parameter vector of ``model``; ValueError when it does not fit the layout. Its numbers outside the
+        layout are zeros, or round-off below 1e-12 that the expressions take as zero."""
+        if _model_structure(model) != self.structure:
+            raise ValueError("the model's tree, joints or frames differ from the layout's")
+        numbers = _model_numbers(model)
+        known = set(self.entries)
+        extra = [k for k, v in numbers.items() if abs(v) > _ROUND_OFF_ZERO and k not in known]
+        if extra:
+            raise ValueError(f"the model has numbers where the layout has zeros: {extra[:3]}")
+        return np.array([numbers[k] for k in self.entries])
+
+
 def _rotation(axis: np.ndarray, q: ca.SX) -> ca.SX:
     """Rodrigues' formula with a numeric axis: CasADi folds the zero entries away."""
     K = _skew(axis)
@@ -93,14 +158,23 @@ class SymbolicModel:
     ``added_inertia`` maps a joint id to a 10-vector (SX or numbers: pinocchio's dynamic parameters m, m c,
     inertia about the joint origin, in that joint's frame) added to that joint's body: a load fixed to it, as an
     input of the expressions instead of a constant, so that one set of functions serves every load
-    (formulation/stride.py). Such a body must have mass of its own (the root joint is found by its mass)."""
+    (formulation/stride.py). Such a body must have mass of its own (the root joint is found by its mass).
 
-    def __init__(self, model: pin.Model, added_inertia: dict[int, Vec] | None = None):
+    ``constants`` = (layout, vector): the model's numbers (joint placements, body inertias, frame translations) as
+    the entries of an SX vector laid out by ``ModelConstants``, so that the expressions serve every model that fits
+    the layout; ``layout.values(other_model)`` is then what to feed them. Without it they are numbers."""
+
+    def __init__(self, model: pin.Model, added_inertia: dict[int, Vec] | None = None,
+                 constants: tuple[ModelConstants, Vec] | None = None):
         self.model = model
         self.joints = _tree(model)
         self.nq = model.nq
         self.gravity = np.array(model.gravity.linear)
         self._total_mass = sum(j.mass for j in self.joints)
+        self._parametric = constants is not None
+        # the functions below take the constants' vector as their last input, "constants"
+        self._inputs = ([constants[1]], ["constants"]) if constants is not None else ([], [])
+        self._numbers = self._constant_terms(model, constants)
         self._added = {}
         for jid, par in (added_inertia or {}).items():
             if not 1 <= jid <= len(self.joints) or self.joints[jid - 1].mass <= 0.0:
@@ -111,6 +185,41 @@ class SymbolicModel:
             Ixx, Ixy, Iyy, Ixz, Iyz, Izz = (par[k] for k in range(4, 10))
             inertia = ca.vertcat(ca.horzcat(Ixx, Ixy, Ixz), ca.horzcat(Ixy, Iyy, Iyz), ca.horzcat(Ixz, Iyz, Izz))
             self._added[jid] = (par[0], par[1:4], inertia)
+
+    @staticmethod
+    def _constant_terms(model: pin.Model, constants: tuple[ModelConstants, Vec] | None) -> dict:
+        """Each number the expressions use, as a DM (or float) or, with ``constants``, an SX entry of its vector
+        (the layout's zeros as the constant 0)."""
+        numbers = _model_numbers(model)
+        if constants is None:
+            value = numbers.__getitem__
+        else:
+            layout, par = constants
+            if _model_structure(model) != layout.structure:
+                raise ValueError("constants: the model does not have the layout's structure")
+            if par.numel() != layout.size:
+                raise ValueError(f"constants: {layout.size} entries, got {par.numel()}")
+            slot = {k: n for n, k in enumerate(layout.entries)}
+            layout.values(model)  # the model must fit the layout (its zeros are the layout's zeros)
+            value = lambda k: par[slot[k]] if k in slot else 0.0  # noqa: E731
+
+        def vector(what: str, whose: str):
+            if constants is None:
+                return ca.DM([value((what, whose, c)) for c in range(3)])
+            return ca.vertcat(*[value((what, whose, c)) for c in range(3)])
+
+        terms: dict = {}
+        for i in range(1, model.njoints):
+            name = model.names[i]
+            if constants is None:
+                inertia = ca.DM(np.array(model.inertias[i].inertia))
+            else:
+                e = [value(("inertia", name, k)) for k in range(6)]
+                inertia = ca.vertcat(ca.horzcat(e[0], e[1], e[3]), ca.horzcat(e[1], e[2], e[4]),
+                                     ca.horzcat(e[3], e[4], e[5]))
+            terms[i] = (vector("placement", name), value(("mass", name, 0)), vector("com", name), inertia)
+        frames = {fr.name: vector("frame", fr.name) for fr in model.frames}
+        return {"joints": terms, "frames": frames}
 
     # ---- core passes (pure expression builders) ----------------------------------------------------
     def _forward(self, q, v=None, a=None) -> _Kinematics:
@@ -128,7 +237,7 @@ class SymbolicModel:
             else:
                 RJ, pJ = _rotation(jt.axis, qi), ca.DM.zeros(3)
             R = ca.mtimes(ca.DM(jt.placement_R), RJ)
-            p = ca.DM(jt.placement_p) + ca.mtimes(ca.DM(jt.placement_R), pJ)
+            p = self._numbers["joints"][i][0] + ca.mtimes(ca.DM(jt.placement_R), pJ)
             liR[i], lip[i] = R, p
             lam = jt.parent
             oR[i] = ca.mtimes(oR[lam], R)
@@ -171,16 +280,16 @@ class SymbolicModel:
         fl, fa = f
         return ca.cross(va, fl), ca.cross(va, fa) + ca.cross(vl, fl)
 
-    def _inertia_times(self, jt: _Joint, m):
-        """pinocchio's Inertia * Motion: (m (v - c x w), I_c w + c x f_lin)."""
+    def _inertia_times(self, i: int, m):
+        """pinocchio's Inertia * Motion of joint i's own body: (m (v - c x w), I_c w + c x f_lin)."""
         ml, ma = m
-        c = ca.DM(jt.com)
-        fl = jt.mass * (ml - ca.cross(c, ma))
-        return fl, ca.mtimes(ca.DM(jt.inertia_com), ma) + ca.cross(c, fl)
+        _, mass, c, inertia = self._numbers["joints"][i]
+        fl = mass * (ml - ca.cross(c, ma))
+        return fl, ca.mtimes(inertia, ma) + ca.cross(c, fl)
 
     def _body_inertia_times(self, i: int, m):
         """Joint i's body inertia (its own and any added one) times a motion."""
-        fl, fa = self._inertia_times(self.joints[i - 1], m)
+        fl, fa = self._inertia_times(i, m)
         if i in self._added:
             mass, h, inertia = self._added[i]  # about the joint origin: (m v - h x w, I w + h x v)
             ml, ma = m
@@ -243,8 +352,8 @@ class SymbolicModel:
 
     def frame_point(self, kin: _Kinematics, name: str):
         """World position and linear velocity (None without velocities) of a frame's origin."""
-        jid, t = self.frame_placement(name)
-        td = ca.DM(t)
+        jid, _ = self.frame_placement(name)
+        td = self._numbers["frames"][name]
         pos = kin.op[jid] + ca.mtimes(kin.oR[jid], td)
         if kin.v[jid] is None:
             return pos, None
@@ -286,7 +395,8 @@ class SymbolicModel:
         q, v, a = self._symbols()
         F = ca.SX.sym("fext", 6, self.nq)
         tau, _, _ = self.rnea(q, v, a, {i: F[:, i - 1] for i in range(1, self.nq + 1)})
-        return ca.Function("inverse_dynamics", [q, v, a, F], [tau], ["q", "v", "a", "fext"], ["tau"])
+        return ca.Function("inverse_dynamics", [q, v, a, F, *self._inputs[0]], [tau],
+                           ["q", "v", "a", "fext", *self._inputs[1]], ["tau"])
 
     def inverse_dynamics_world_function(self, frames: Sequence[str]) -> ca.Function:
         """tau, root_residual = ID(q, v, a, W): W is 6 x len(frames), world wrenches (force, moment about
@@ -306,8 +416,8 @@ class SymbolicModel:
         tau, kin, f = self.rnea(q, v, a, fext)
         root = self.root_joint_id()
         residual = self.local_to_world_wrench(kin.oR[root], kin.op[root], *f[root])
-        return ca.Function("inverse_dynamics_world", [q, v, a, W], [tau, residual],
-                           ["q", "v", "a", "W"], ["tau", "root_residual"])
+        return ca.Function("inverse_dynamics_world", [q, v, a, W, *self._inputs[0]], [tau, residual],
+                           ["q", "v", "a", "W", *self._inputs[1]], ["tau", "root_residual"])
 
     def root_joint_id(self) -> int:
         """The last joint of the root chain (GR3): the first with a body that has mass."""
@@ -323,7 +433,8 @@ class SymbolicModel:
         _, kin, f = self.rnea(q, v, a)
         root = self.root_joint_id()
         w = self.local_to_world_wrench(kin.oR[root], kin.op[root], *f[root])
-        return ca.Function("ground_wrench", [q, v, a], [w], ["q", "v", "a"], ["wrench"])
+        return ca.Function("ground_wrench", [q, v, a, *self._inputs[0]], [w], ["q", "v", "a", *self._inputs[1]],
+                           ["wrench"])
 
     def frame_kinematics_function(self, frames: Sequence[str]) -> ca.Function:
         """Positions (3 x n) and linear velocities (3 x n) of frame origins in the world."""
@@ -331,17 +442,18 @@ class SymbolicModel:
         kin = self._forward(q, v)
         pos, vel = [], []
         for name in frames:
-            jid, t = self.frame_placement(name)
-            r = ca.mtimes(kin.oR[jid], ca.DM(t))
+            jid, _ = self.frame_placement(name)
+            t = self._numbers["frames"][name]
+            r = ca.mtimes(kin.oR[jid], t)
             pos.append(kin.op[jid] + r)
             vl, va = kin.v[jid]
-            vel.append(ca.mtimes(kin.oR[jid], vl + ca.cross(va, ca.DM(t))))
-        return ca.Function("frame_kinematics", [q, v], [ca.horzcat(*pos), ca.horzcat(*vel)],
-                           ["q", "v"], ["position", "velocity"])
+            vel.append(ca.mtimes(kin.oR[jid], vl + ca.cross(va, t)))
+        return ca.Function("frame_kinematics", [q, v, *self._inputs[0]], [ca.horzcat(*pos), ca.horzcat(*vel)],
+                           ["q", "v", *self._inputs[1]], ["position", "velocity"])
 
     def center_of_mass_function(self) -> ca.Function:
-        if self._added:
-            raise ValueError("the centre of mass of a model with added inertias is not defined here")
+        if self._added or self._parametric:
+            raise ValueError("the centre of mass of a model with added or parametric inertias is not defined here")
         q = ca.SX.sym("q", self.nq)
         kin = self._forward(q)
         c = ca.DM.zeros(3)

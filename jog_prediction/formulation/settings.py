@@ -78,8 +78,8 @@ class FormulationSettings:
     # "exact": the Lagrangian Hessian of the effort term with the torques' second derivatives; "gauss_newton":
     # 2 J_tau' J_tau only (config/solver.yaml says why)
     effort_hessian: str = "exact"
-    # C compiler flags for the node functions and their derivatives (CasADi's C code, compiled once per subject and
-    # settings, cached on disk: dynamics/codegen.py); "": CasADi's SX virtual machine. JOG_PREDICTION_COMPILE
+    # C compiler flags for the node functions and their derivatives (CasADi's C code, compiled once per machine and
+    # settings, every subject and load alike, cached on disk: dynamics/codegen.py); "": CasADi's SX virtual machine. JOG_PREDICTION_COMPILE
     # overrides it ("0": none, "1": -O1, or the flags)
     compile_node_functions: str = ""
     # The same choice for a last stage started from a cached solution (solver/solution_cache.py), which is near a

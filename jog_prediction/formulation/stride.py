@@ -37,7 +37,7 @@ from typing import Callable, Sequence
 import casadi as ca
 import numpy as np
 
-from ..dynamics.symbolic import SymbolicModel
+from ..dynamics.symbolic import ModelConstants, SymbolicModel
 from ..gait.plan import GaitPlan
 from ..model.builder import LOAD_BODIES, HumanModel, Subject, build_human_model, gravity_mps2
 from ..model.joints import DOF_INDEX, NDOF
@@ -335,13 +335,13 @@ def node_parameters(plan: GaitPlan, t: float, settings: FormulationSettings) -> 
 
 
 def node_parameter_matrix(human: HumanModel, plan: GaitPlan, times, settings: FormulationSettings) -> np.ndarray:
-    """(N_NODE_PARAMS + N_LOAD_PARAMS, len(times)): the node functions' parameters at ``times``: each node's
-    support (node_parameters), then the loads' inertias (HumanModel.load_dynamic_parameters), the same at
-    every node."""
+    """(N_NODE_PARAMS + N_LOAD_PARAMS + the subject's, len(times)): the node functions' parameters at ``times``:
+    each node's support (node_parameters), then the loads' inertias (HumanModel.load_dynamic_parameters), then the
+    subject's numbers (SubjectLayout), the same at every node."""
     times = np.asarray(times, dtype=float).ravel()
     support = np.stack([node_parameters(plan, t, settings) for t in times], axis=1).reshape(N_NODE_PARAMS, -1)
-    loads = np.repeat(human.load_dynamic_parameters()[:, None], times.size, axis=1)
-    return np.vstack([support, loads])
+    constant = np.concatenate([human.load_dynamic_parameters(), subject_parameters(human.subject)[1]])
+    return np.vstack([support, np.repeat(constant[:, None], times.size, axis=1)])
 
 
 def _support_parameters(plan: GaitPlan, stance, settings: FormulationSettings) -> np.ndarray:
@@ -393,12 +393,12 @@ def _support_parameters(plan: GaitPlan, stance, settings: FormulationSettings) -
                      ds_lo, ds_hi, ds_half_w])
 
 
-# The node functions of the last few subjects: they depend on the subject's model without loads and three
-# settings, not on the plan, and building them (symbolic inverse dynamics) was ~0.2 s of every problem build. The
-# loads (backpack, hand) are parameters of them (their bodies' inertias, N_LOAD_PARAMS after the support's), so
-# every load of a subject shares one set: a re-plan with another load builds none, and the solver's derivatives of
-# them (solver/nlp.py, ~0.6 s a build) are shared too. Keyed by the unloaded model object (_unloaded_model): a
-# HumanModel is not changed after build_human_model returns it.
+# The node functions, for the last few layouts of the subject's numbers and three settings: they do not depend on
+# the plan, and building them (symbolic inverse dynamics) was ~0.2 s of every problem build, their derivatives
+# (solver/nlp.py) ~0.6 s and their compile (dynamics/codegen.py) ~2.5 min. The loads (backpack, hand: their
+# bodies' inertias, N_LOAD_PARAMS after the support's) and the subject (its model's numbers, torque limits and
+# weight: SubjectLayout, after the loads') are parameters of them, so every subject and load shares one set: a
+# task with another subject or load builds and compiles none. Keyed by the canonical layout object.
 _NODE_FUNCTIONS: ObjectCache[tuple] = ObjectCache(kept=4)
 N_LOAD_PARAMS = 10 * len(LOAD_BODIES)
 
@@ -408,32 +408,101 @@ def _unloaded_model(subject: Subject) -> HumanModel:
     return build_human_model(subject)
 
 
+@dataclass(frozen=True)
+class SubjectLayout:
+    """What the node functions take of the subject, as parameters after the loads': its model's numbers without
+    loads (ModelConstants: segment lengths, masses, CoMs, inertias, contact points), the static torque limits of
+    the actuated DOFs (lower, upper), for the strength DOFs their effort limit and the strength curves' peaks
+    (positive, negative: the curves' shapes are the config's, the same for every subject), the effort objective's
+    normaliser and the body weight."""
+
+    model: ModelConstants
+    actuated: tuple[int, ...]
+    strength_dofs: tuple[int, ...]
+
+    @property
+    def size(self) -> int:
+        return self.model.size + 2 * len(self.actuated) + 3 * len(self.strength_dofs) + 2
+
+    def split(self, par) -> dict:
+        """The parts of a parameter vector laid out so (CasADi or numpy), by name."""
+        sizes = (("model", self.model.size), ("lower", len(self.actuated)), ("upper", len(self.actuated)),
+                 ("effort", len(self.strength_dofs)), ("peak_positive", len(self.strength_dofs)),
+                 ("peak_negative", len(self.strength_dofs)), ("effort_normaliser", 1), ("body_weight", 1))
+        out, at = {}, 0
+        for name, n in sizes:
+            out[name] = par[at:at + n]
+            at += n
+        return out
+
+    def values(self, base: HumanModel, torque: TorqueLimits, strength: StrengthModel) -> np.ndarray:
+        if tuple(int(i) for i in torque.actuated_indices) != self.actuated or \
+                tuple(strength.dof_indices) != self.strength_dofs:
+            raise ValueError("the subject's actuated or strength DOFs differ from the layout's")
+        lo, hi = torque.lower, torque.upper
+        act, sdofs = list(self.actuated), list(self.strength_dofs)
+        effort = [max(abs(lo[i]), abs(hi[i])) for i in sdofs]
+        return np.concatenate([self.model.values(base.model), lo[act], hi[act], effort,
+                               strength.positive.tau_peak, strength.negative.tau_peak,
+                               [torque.effort_normaliser, base.body_weight_n]])
+
+
+_LAYOUTS: dict[SubjectLayout, SubjectLayout] = {}  # one object per layout: the caches keyed by it go by identity
+
+
+def _subject_limits(subject: Subject) -> tuple[TorqueLimits, StrengthModel]:
+    torque = load_torque_limits(subject.mass_kg, strength_scale=subject.strength_scale)
+    return torque, load_strength_model(subject.mass_kg, torque_limits=torque)
+
+
+@functools.lru_cache(maxsize=8)
+def subject_parameters(subject: Subject) -> tuple[SubjectLayout, np.ndarray]:
+    """The layout of the subject's numbers in the node functions' parameters, and their values. The layout is the
+    default subject's (so every subject whose model has zeros where its model has shares its node functions); a
+    subject that does not fit it (a number where the default has an exact zero) gets a layout of its own."""
+    base = _unloaded_model(subject)
+    torque, strength = _subject_limits(subject)
+    for source in (Subject(), subject):
+        model = base.model if source == subject else _unloaded_model(source).model
+        layout = SubjectLayout(ModelConstants.of(model), tuple(int(i) for i in torque.actuated_indices),
+                               tuple(strength.dof_indices))
+        try:
+            values = layout.values(base, torque, strength)
+        except ValueError:
+            continue
+        return _LAYOUTS.setdefault(layout, layout), values
+    raise AssertionError("a subject fits the layout of its own model")
+
+
 def _cached_node_functions(human: HumanModel, settings: FormulationSettings):
     depends_on = (bool(settings.strength_effort_cap), float(settings.double_support_fz_regularisation_bw),
                   float(settings.friction_pyramid_mu))
-    base = _unloaded_model(human.subject)
+    layout, _ = subject_parameters(human.subject)
 
     def build():
-        torque = load_torque_limits(base.subject.mass_kg, strength_scale=base.subject.strength_scale)
-        return _node_functions(base, torque, load_strength_model(base.subject.mass_kg, torque_limits=torque),
-                               settings)
+        base = _unloaded_model(human.subject)
+        return _node_functions(base, layout, *_subject_limits(base.subject), settings)
 
-    return _NODE_FUNCTIONS.get(base, build, depends_on)
+    return _NODE_FUNCTIONS.get(layout, build, depends_on)
 
 
-def _node_functions(base: HumanModel, torque: TorqueLimits, strength: StrengthModel,
+def _node_functions(base: HumanModel, layout: SubjectLayout, torque: TorqueLimits, strength: StrengthModel,
                     settings: FormulationSettings):
-    """The node functions of ``base`` (a subject without loads) with the loads' inertias as parameters."""
+    """The node functions of ``base``'s tree with the loads' inertias and the subject's numbers (``layout``) as
+    parameters: ``base`` (a subject without loads), ``torque`` and ``strength`` give the structure and the
+    strength curves' shapes, and no number that differs between subjects."""
     q = ca.SX.sym("q", NDOF)
     v = ca.SX.sym("v", NDOF)
     a = ca.SX.sym("a", NDOF)
-    p = ca.SX.sym("p", N_NODE_PARAMS + N_LOAD_PARAMS)
-    loads = p[N_NODE_PARAMS:]
+    p = ca.SX.sym("p", N_NODE_PARAMS + N_LOAD_PARAMS + layout.size)
+    loads = p[N_NODE_PARAMS:N_NODE_PARAMS + N_LOAD_PARAMS]
+    subject = layout.split(p[N_NODE_PARAMS + N_LOAD_PARAMS:])
     sym = SymbolicModel(base.model, {base.load_joints[name]: loads[10 * k:10 * k + 10]
-                                     for k, name in enumerate(LOAD_BODIES)})
+                                     for k, name in enumerate(LOAD_BODIES)},
+                        constants=(layout.model, subject["model"]))
     tau0, kin, f = sym.rnea(q, v, a)
     W_needed = sym.root_wrench(kin, f)
-    bw = base.body_weight_n
+    bw = subject["body_weight"]
     # The ground wrench is a variable of its own (w, in body weights) tied to the motion's by the six
     # ground_wrench rows; everything downstream sees w. Written through W(q, q', q'') directly, every torque
     # row of both legs depended on all 55 DOFs (the stance foot carries the whole body), and those dense rows
@@ -444,8 +513,10 @@ def _node_functions(base: HumanModel, torque: TorqueLimits, strength: StrengthMo
     # effort), tied to the motion's by the strength_torque rows: their strength and effort_cap rows then see one
     # lifted torque and their own DOF's (q, q') instead of the joint's whole chain. Four dense rows per strength
     # DOF became one (the KKT factorisation's work goes with the rows' squared widths).
-    lo, hi = torque.lower, torque.upper
-    effort = np.array([max(abs(lo[i]), abs(hi[i])) for i in strength_idx])
+    # the subject's limits, by DOF index (the layout's parameters)
+    lo = dict(zip(layout.actuated, ca.vertsplit(subject["lower"])))
+    hi = dict(zip(layout.actuated, ca.vertsplit(subject["upper"])))
+    effort = subject["effort"]
     w = ca.SX.sym("w", 6 + len(strength_idx))
     W = bw * w[:6]
     WL, WR = split_ground_wrench(W, p, settings.double_support_fz_regularisation_bw * bw)
@@ -457,12 +528,12 @@ def _node_functions(base: HumanModel, torque: TorqueLimits, strength: StrengthMo
 
     static_idx = [int(i) for i in act if int(i) not in strength_idx]
     static_rows = ca.vertcat(*[(2 * tau[i] - (hi[i] + lo[i])) / (hi[i] - lo[i]) for i in static_idx])
-    s_lo, s_hi = strength.bounds(q, v)
+    peak_hi = subject["peak_positive"]
+    peak_lo = subject["peak_negative"]
+    s_lo, s_hi = strength.bounds(q, v, tau_peak=(peak_hi, peak_lo))
     tau_motion = ca.vertcat(*[tau[i] for i in strength_idx])
-    strength_torque_rows = tau_motion / ca.DM(effort) - w[6:]  # = 0
-    tau_s = ca.DM(effort) * w[6:]
-    peak_hi = ca.DM(strength.positive.tau_peak)
-    peak_lo = ca.DM(strength.negative.tau_peak)
+    strength_torque_rows = tau_motion / effort - w[6:]  # = 0
+    tau_s = effort * w[6:]
     strength_upper = (tau_s - s_hi) / peak_hi  # <= 0
     strength_lower = (s_lo - tau_s) / peak_lo  # <= 0
     # strength_effort_cap: the URDF effort limit, max(|lower|, |upper|) of the static limits, which the published
@@ -476,8 +547,7 @@ def _node_functions(base: HumanModel, torque: TorqueLimits, strength: StrengthMo
     # there; with this margin 74 at 2 m/s, to a 2 % worse solution (docs/formulation.md, "Speed (session 17)").
     cap_idx = strength_idx if settings.strength_effort_cap else []
     if cap_idx:
-        effort_dm = ca.DM(effort)
-        effort_rows = ca.vertcat((tau_s - effort_dm) / peak_hi, (-effort_dm - tau_s) / peak_lo)  # <= 0
+        effort_rows = ca.vertcat((tau_s - effort) / peak_hi, (-effort - tau_s) / peak_lo)  # <= 0
     else:
         effort_rows = ca.SX(0, 1)
     fx, fy, fz = W[0], W[1], W[2]
@@ -511,7 +581,7 @@ def _node_functions(base: HumanModel, torque: TorqueLimits, strength: StrengthMo
     g = ca.vertcat(W_needed / bw - w[:6], strength_torque_rows, static_rows, strength_upper, strength_lower,
                    effort_rows, fz / bw, friction / bw, zmp_rows, ds_rows, w[:6])
     assert g.shape[0] == dyn_rows.size
-    tau_n = ca.vertcat(*[tau[int(i)] for i in act]) / torque.effort_normaliser
+    tau_n = ca.vertcat(*[tau[int(i)] for i in act]) / subject["effort_normaliser"]
     dyn_fn = ca.Function("stride_node", [q, v, a, p, w], [g, tau_n], ["q", "v", "a", "p", "w"], ["g", "tau_n"])
 
     # the kinematic rows need positions and velocities only: a forward pass without accelerations

@@ -162,11 +162,13 @@ class StrengthModel:
     def size(self) -> int:
         return len(self.dof_indices)
 
-    def bounds(self, q: Any, qd: Any) -> tuple[Any, Any]:
+    def bounds(self, q: Any, qd: Any, tau_peak: tuple[Any, Any] | None = None) -> tuple[Any, Any]:
         """(lower, upper) torque bounds of the strength DOFs, in ``dof_indices`` order.
 
         ``q``, ``qd``: full 55-DOF vectors. NumPy: shape (55,) or (n, 55) -> arrays (k,) or (n, k).
         CasADi (SX, MX or DM): 55 x 1 or 55 x n -> k x 1 or k x n expressions. lower < 0 < upper always.
+        ``tau_peak``: (positive, negative) k x 1 CasADi expressions in place of the curves' peaks (the bounds are
+        the peaks times shapes that do not depend on the subject), so that the peaks can be inputs.
         """
         if _is_casadi(q) or _is_casadi(qd):
             qs, qds = _rows(q, self.dof_indices), _rows(qd, self.dof_indices)
@@ -178,8 +180,11 @@ class StrengthModel:
             qds = np.asarray(qd, dtype=float)[..., list(self.dof_indices)]
             par = lambda v: v  # noqa: E731
             ops = _NUMPY_OPS
-        upper = self._direction(self.positive, qs, qds, par, ops)
-        lower = -self._direction(self.negative, qs, -qds, par, ops)
+        if tau_peak is not None and not (_is_casadi(q) or _is_casadi(qd)):
+            raise TypeError("tau_peak expressions need CasADi q and qd")
+        peaks = (None, None) if tau_peak is None else tuple(_ca.repmat(t, 1, ncol) for t in tau_peak)
+        upper = self._direction(self.positive, qs, qds, par, ops, peaks[0])
+        lower = -self._direction(self.negative, qs, -qds, par, ops, peaks[1])
         return lower, upper
 
     def scaled_torque(self, tau: Any, q: Any, qd: Any) -> Any:
@@ -198,7 +203,7 @@ class StrengthModel:
         lower, upper = self.bounds(q, qd)
         return _ca.Function(name, [q, qd], [lower, upper], ["q", "qd"], ["lower", "upper"])
 
-    def _direction(self, c: StrengthCurves, qs: Any, x_vel: Any, par: Any, ops: Any) -> Any:
+    def _direction(self, c: StrengthCurves, qs: Any, x_vel: Any, par: Any, ops: Any, peak: Any = None) -> Any:
         # x_vel is the velocity that is concentric for this direction (qd for the positive, -qd for the negative).
         k = c.curvature
         cc = k * (c.eccentric_max - 1.0) / (c.eccentric_max + k)   # -s at infinite lengthening speed
@@ -215,7 +220,7 @@ class StrengthModel:
         f_vel = par(k * (1.0 + k)) / (par(k) + s) - par(k)
         g = f_angle * f_vel - m
         floor = (m + 0.5 * (g + ops.sqrt(g * g + df * df))) / f_one
-        return par(c.tau_peak) * floor
+        return (par(c.tau_peak) if peak is None else peak) * floor
 
 
 class _Ops:

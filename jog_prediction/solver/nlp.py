@@ -137,7 +137,7 @@ class _NodeFunctions:
                           ca.Function(f"{name}_jac", ins, jac_out),
                           ca.Function(f"{name}_hess", ins + [lam, mu], [hess]))
         if flags:
-            # CasADi's C code of the same expressions, compiled once per subject and settings and cached on disk
+            # CasADi's C code of the same expressions, compiled once per settings (every subject and load shares them) and cached on disk
             # (dynamics/codegen.py): the same values to the bit, the dynamic node's Jacobian 63 -> 9 ms and its
             # Hessian 138 -> 24 ms for 83 nodes with -O1 (which took 45 and 143 s to compile; session 23). The value
             # function stays SX: IPOPT's CasADi interface differentiates the NLP's f and g, which call it, when it
@@ -169,9 +169,9 @@ class _NodeFunctions:
 
 # The derivative functions of the last few group functions. They depend on the group's function alone, not on
 # its time grid: the stages of a solve share them, and so do later solves of a problem whose node functions
-# came from the same model (formulation/stride.py keeps those), e.g. every task of the node's default subject.
+# came from the same layout (formulation/stride.py keeps those): every subject and load shares them.
 # Building them took ~0.5 s per group function.
-# Two subjects' (or settings') dynamic and kinematic groups: every load of a subject shares its node functions
+# Two settings' dynamic and kinematic groups: every subject and load shares the node functions
 # (formulation/stride.py), and both effort Hessians use the same functions (see _NodeFunctions)
 _BUILT: ObjectCache[_NodeFunctions] = ObjectCache(kept=4)
 

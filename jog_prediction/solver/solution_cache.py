@@ -87,14 +87,18 @@ def _arrays(problem: StrideProblem) -> list[bytes]:
 
 def problem_key(problem: StrideProblem) -> str:
     """A hash of what makes the problem: equal keys, equal NLPs."""
+    # the groups' parameters too: the subject's numbers and the loads are inputs of the node functions, which
+    # every subject shares (the URDF holds them as well)
     return _hash((problem.human.to_urdf(), repr(problem.plan), repr(_what_it_solves(problem))),
                  [*_arrays(problem), *(_function_digest(group.function) for group in problem.groups),
+                  *(np.ascontiguousarray(group.params, dtype=float).tobytes() for group in problem.groups),
                   # a step: which one, and the right step's junction states
                   *([problem.boundary.key()] if problem.boundary is not None else [])])
 
 
 # Serialising a node function took ~0.01-0.025 s, twice per group and task (look-up and store) while a request
-# waited; the functions are kept per subject (formulation/stride.py), so their digests are kept with them.
+# waited; the functions are kept (formulation/stride.py: one set for every subject and load), so their digests
+# are kept with them.
 _DIGESTS: ObjectCache[bytes] = ObjectCache(kept=16)
 
 
