@@ -164,13 +164,50 @@ def predict(task: JogTask, progress: ProgressFn | None = None, sample_rate_hz: f
         return Prediction(task=task, summary=summary, plan=plan)
     motion = sample_motion(problem, solution.x, summary, task.id, rate_hz=sample_rate_hz)
     report = audit_motion(motion, periodicity="stride")
-    if not report.passed and solution.summary.extra.get("cached_start") == "used":
+
+    def refinements(solution, summary, motion, report):
+        """The between-node refinements of a converged stride (config/solver.yaml, between_node_refinements): the
+        rows hold at the nodes, and a limit the audit finds exceeded between them gets a node there, the last stage
+        again from this solution. Returns the last solution, summary, motion and audit, the nodes added, and
+        whether a refinement's solve failed (the summary then is that failure's, the rest the solution before it)."""
+        added: list[float] = []
+        for _ in range(problem.settings.between_node_refinements):
+            step = _refine(problem, solution, report, added,
+                           task.solver.max_time_s - (time.perf_counter() - started), progress)
+            if step is None:
+                break
+            refined, added = step
+            rs = refined.summary
+            why = report.failure_reason()
+            summary = _after(
+                summary, rs, task_id=task.id,
+                extra={**summary.extra, **rs.extra, "cached_start": summary.extra.get("cached_start", "none"),
+                       "refined": f"the audit failed ({why}); dynamic nodes added at t = "
+                                  + ", ".join(f"{t:.3f}" for t in added) + " s"})
+            if not summary.success:
+                return solution, summary, motion, report, added, True
+            solution = refined
+            motion = sample_motion(problem, solution.x, summary, task.id, rate_hz=sample_rate_hz)
+            report = audit_motion(motion, periodicity="stride")
+        return solution, summary, motion, report, added, False
+
+    from_cache = solution.summary.extra.get("cached_start") == "used"
+    solution, summary, motion, report, added, failed = refinements(solution, summary, motion, report)
+    if failed and not from_cache:
+        return Prediction(task=task, summary=summary, plan=plan)
+    if (failed or not report.passed) and from_cache:
         # A cached start can converge to another local solution than the staged solve from the reference, and
         # one whose torques or centre of pressure leave their limits between the nodes (config/solver.yaml,
-        # cached_start_near_violation): the full solve decides, in the time that is left.
+        # cached_start_near_violation). Where the refinements above (nodes where the limits fail: ~10 iterations)
+        # do not mend it, the full solve decides, in the time that is left; before, it decided at once (a +10 %
+        # speed whose mapped start's solution put a centre of pressure 0.8 mm past its limit: 190.8 s from the
+        # reference, docs/formulation.md "Speed (session 24)").
         left = task.solver.max_time_s - (time.perf_counter() - started)
+        if failed and left <= 0.0:
+            return Prediction(task=task, summary=summary, plan=plan)
         if left > 0.0:
-            why = f"its solution failed the audit ({report.failure_reason()}); solved from the reference"
+            why = (f"its refinement failed ({summary.message}); solved from the reference" if failed else
+                   f"its solution failed the audit ({report.failure_reason()}); solved from the reference")
             cached = summary
             solution = solve_stride(problem, progress, max_wall_time_s=left)
             summary = _after(cached, solution.summary, task_id=task.id,
@@ -179,27 +216,9 @@ def predict(task: JogTask, progress: ProgressFn | None = None, sample_rate_hz: f
                 return Prediction(task=task, summary=summary, plan=plan)
             motion = sample_motion(problem, solution.x, summary, task.id, rate_hz=sample_rate_hz)
             report = audit_motion(motion, periodicity="stride")
-    added: list[float] = []
-    for _ in range(problem.settings.between_node_refinements):
-        # The rows hold at the nodes; a limit the audit finds exceeded between them gets a node there
-        # (config/solver.yaml, between_node_refinements): the last stage again, from this solution.
-        step = _refine(problem, solution, report, added, task.solver.max_time_s - (time.perf_counter() - started),
-                       progress)
-        if step is None:
-            break
-        refined, added = step
-        rs = refined.summary
-        why = report.failure_reason()
-        summary = _after(
-            summary, rs, task_id=task.id,
-            extra={**summary.extra, **rs.extra, "cached_start": summary.extra.get("cached_start", "none"),
-                   "refined": f"the audit failed ({why}); dynamic nodes added at t = "
-                              + ", ".join(f"{t:.3f}" for t in added) + " s"})
-        if not summary.success:
-            return Prediction(task=task, summary=summary, plan=plan)
-        solution = refined
-        motion = sample_motion(problem, solution.x, summary, task.id, rate_hz=sample_rate_hz)
-        report = audit_motion(motion, periodicity="stride")
+            solution, summary, motion, report, added, failed = refinements(solution, summary, motion, report)
+            if failed:
+                return Prediction(task=task, summary=summary, plan=plan)
     if not report.passed:
         summary = dataclasses.replace(summary, success=False, message="IPOPT converged but the physics audit fails: " + report.failure_reason())
         return Prediction(task=task, summary=summary, plan=plan, audit=report,

@@ -160,6 +160,62 @@ def test_a_cached_start_whose_motion_fails_the_audit_is_solved_again_from_the_re
     assert s.wall_time_s == pytest.approx(2.0)
 
 
+@pytest.mark.parametrize("refinement", ["passes", "fails its audit", "does not solve"])
+def test_a_cached_start_whose_limits_fail_between_the_nodes_is_refined_before_it_is_solved_from_the_reference(
+        monkeypatch, tmp_path, refinement):
+    """pipeline.predict: a cached start's solution that fails the audit between the nodes gets the between-node
+    refinements first, from that solution (a node where the limit fails, ~10 iterations); only where they do not
+    mend it (its audit still fails, or its solve fails) is the task solved from the reference, which gets its own
+    refinements. IPOPT is replaced by a stand-in that returns the reference fit, and the audit by the real one
+    except after the refinement of the cached solution, where it passes (``refinement`` "passes")."""
+    from jog_msgs_py.task import load_task, thesis_task_path
+    from jog_prediction import pipeline
+    from jog_prediction.analysis import audit_motion
+    from jog_prediction.motion import SolveStage, SolveSummary
+    from jog_prediction.solver.ipopt import StrideSolution
+
+    calls = []
+
+    def stand_in(problem, progress=None, max_wall_time_s=None, warm=None, refine=None):
+        calls.append("refine" if refine is not None else "warm" if warm is not None else "reference")
+        ok = not (refinement == "does not solve" and calls == ["warm", "refine"])
+        stage = SolveStage(f"stand-in {len(calls)}", {"tracking": 0.5, "effort": 0.5}, ok,
+                           "Solve_Succeeded" if ok else "Infeasible_Problem_Detected", 10, 1.0, 0.0, 0.0)
+        summary = SolveSummary("", ok, "" if ok else "Infeasible_Problem_Detected", {"tracking": 0.0, "effort": 0.0},
+                               0.0, 10, 1.0, (stage,), extra={"cached_start": "used" if calls == ["warm"] else "none"})
+        return StrideSolution((problem.x0 if refine is None else refine.x).copy(), summary)
+
+    class Passed:
+        passed, checks = True, ()
+
+    def audit(motion, periodicity):
+        if refinement == "passes" and calls == ["warm", "refine"]:
+            return Passed()
+        return audit_motion(motion, periodicity=periodicity)
+
+    monkeypatch.setattr(pipeline, "solve_stride", stand_in)
+    monkeypatch.setattr(pipeline, "audit_motion", audit)
+    monkeypatch.setattr(pipeline, "_solve", lambda problem, progress, max_time_s, cache, unloaded=None: stand_in(
+        problem, progress, max_time_s, warm=True))
+    task = load_task(str(thesis_task_path()), ["id=cached_refined"])
+    result = pipeline.predict(task, cache=SolutionCache(tmp_path))
+    s = result.summary
+    if refinement == "passes":
+        assert result.success and calls == ["warm", "refine"]
+        assert s.extra["cached_start"] == "used" and s.extra["refined"].startswith("the audit failed (")
+        assert s.iterations == 20 and [st.name for st in s.stages] == ["stand-in 1", "stand-in 2"]
+        assert not list(tmp_path.glob("stride_*.npz"))  # a refined solution lies on another grid: not stored
+        return
+    # the cached solution refined (its nodes), then the solve from the reference and its own refinements
+    # (the stand-in's refinement returns its start, which fails at the same times: no second refinement)
+    assert calls[:3] == ["warm", "refine", "reference"] and set(calls[3:]) <= {"refine"}
+    assert not result.success and "the physics audit fails" in s.message
+    why = "its refinement failed (Infeasible_Problem_Detected)" if refinement == "does not solve" else \
+        "its solution failed the audit ("
+    assert s.extra["cached_start"].startswith(why) and s.extra["cached_start"].endswith("; solved from the reference")
+    assert s.iterations == 10 * len(calls)
+
+
 def test_a_stride_whose_limits_fail_between_the_nodes_is_solved_again_with_nodes_there(monkeypatch, tmp_path):
     """pipeline.predict: where the audit of a converged stride finds a limit exceeded between the nodes, the last
     stage runs again from that solution with a dynamic node at each failing check's worst sample, at most
