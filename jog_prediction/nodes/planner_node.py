@@ -379,14 +379,15 @@ class PlannerNode:
 
     # ---- the worker ----------------------------------------------------------------------------------------
     def _warm_up(self) -> None:
-        """Build, before the first request, what every solve of the default subject first builds (IPOPT's
-        plugin, the model, its node functions and their derivatives: ~2 s, formerly paid by the first task)."""
+        """Build, before the first request, what a solve first builds (IPOPT's plugin, the default subject's model,
+        the node functions and their derivatives, which every subject and load shares: ~2 s, or the one-time
+        compile on a new machine; formerly paid by the first task)."""
         try:
             from jog_prediction.pipeline import warm_up
 
             seconds = warm_up(parse_task(json.dumps({"id": "warm_up"}), self.config))
-            self.log.info(f"warmed up in {seconds:.2f} s (model, node functions and derivatives of the default "
-                          f"subject)")
+            self.log.info(f"warmed up in {seconds:.2f} s (model, node functions and derivatives, shared by every "
+                          f"subject and load)")
         except Exception as exc:  # a failed warm-up costs the first task time, nothing else
             self.log.warning(f"warm-up failed ({type(exc).__name__}: {exc}); the first task builds everything")
 
