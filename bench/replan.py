@@ -11,6 +11,8 @@ stride first from the reference (the cold solve, cache empty), then the loaded o
 - speed +10 %: the unloaded task 10 % faster (its step length, left null, follows from thesis eq. 4.1 again).
   Its problem has another time grid, so it starts from the unloaded solution mapped onto its speed at the same
   stride phase (solver/speed_start.py): its last stage alone.
+- body mass +10 %, strength +10 % (not the issue's cases): the unloaded task for a heavier or a stronger subject,
+  whose numbers are parameters of the node functions like the loads: from the unloaded solution, as a load.
 
 Each line: the wall time of the solve (``solve_time_s``: set-up included; what the node reports), IPOPT's
 iterations, whether the cached start was used, the objective and whether the physics audit passed (the
@@ -62,6 +64,11 @@ def main() -> None:
         "load +10 %": [f"loads.backpack_kg={args.base_backpack_kg * 1.1:.4f}", limit],
         "speed +10 %": ["loads.backpack_kg=0", f"speed_mps={load_task(str(thesis_task_path())).speed_mps * 1.1:.4f}",
                         limit],
+        # not the cases: the subject's body mass and strength are parameters of the node functions like
+        # the loads, so these start from the unloaded stride's solution (solution_cache.load_nearest)
+        "body mass +10 %": ["loads.backpack_kg=0",
+                            f"subject.mass_kg={load_task(str(thesis_task_path())).subject.mass_kg * 1.1:.4f}", limit],
+        "strength +10 %": ["loads.backpack_kg=0", "subject.strength_scale=1.1", limit],
     }
     times: dict[str, list[float]] = {}
     try:

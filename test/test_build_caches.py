@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 import gc
 
+import pytest
 import yaml
 
 from jog_prediction.formulation.settings import FormulationSettings
@@ -93,17 +94,20 @@ def test_a_models_urdf_is_written_once():
     assert human.to_urdf() is text and "<robot" in text
 
 
-def test_an_nlp_rebound_to_another_load_is_that_loads_nlp_to_the_bit():
+@pytest.mark.parametrize("other", ["loads", "body mass and strength"])
+def test_an_nlp_rebound_to_another_load_or_subject_mass_is_that_tasks_nlp_to_the_bit(other):
     """A solve keeps its last NLP for the next one of the same structure (solver/ipopt.py: a task with other loads,
-    which reach the node functions as parameters): rebound, its values and derivatives are those of an NLP built
-    for that task, and one of another structure is not reused."""
+    or a subject of another body mass and strength, which reach the node functions as parameters): rebound, its
+    values and derivatives are those of an NLP built for that task, and one of another structure is not reused."""
     import numpy as np
 
+    from jog_prediction.model import Subject
     from jog_prediction.solver import ipopt
 
     settings = FormulationSettings.load(overrides={"nodes": 4, "control_points": 9, "kinematic_rate_hz": 50.0})
     a = _problem(build_human_model(), settings)
-    b = _problem(build_human_model(loads=Loads(backpack_kg=18.14, left_hand_kg=3.4)), settings)
+    b = _problem(build_human_model(loads=Loads(backpack_kg=18.14, left_hand_kg=3.4)) if other == "loads" else
+                 build_human_model(Subject(mass_kg=95.0, strength_scale=1.3)), settings)
     rows = StrideNLP.bounded_rows(b, "all")
     fresh = StrideNLP(b, rows=rows)
     ipopt._keep_nlp(StrideNLP(a, rows=rows))
@@ -125,7 +129,7 @@ def test_an_nlp_rebound_to_another_load_is_that_loads_nlp_to_the_bit():
             outs.append((f, gf, g, jac, h, nlp.g_value(x), nlp.lift(b.x0)))
         for u, v in zip(*outs):
             np.testing.assert_array_equal(u, v)
-    assert abs(StrideNLP(a, rows=rows).g_value(x)[:6] - reused.g_value(x)[:6]).max() > 1e-3  # the loads count
+    assert abs(StrideNLP(a, rows=rows).g_value(x) - reused.g_value(x)).max() > 1e-3  # the parameters count
     # another structure (another grid) is not served by the kept NLP, which goes
     ipopt._keep_nlp(reused)
     other = _problem(build_human_model(), dataclasses.replace(settings, nodes=5))
@@ -133,7 +137,5 @@ def test_an_nlp_rebound_to_another_load_is_that_loads_nlp_to_the_bit():
     # nor is a step (its boundary rows move with the loads), and rebind refuses one outright
     ipopt._keep_nlp(reused)
     assert ipopt._kept_nlp(dataclasses.replace(b, boundary=object()), rows) is None
-    import pytest
-
     with pytest.raises(ValueError, match="another structure"):
         reused.rebind(other)

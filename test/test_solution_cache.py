@@ -15,8 +15,8 @@ from jog_prediction.reference import load_reference_stride
 from jog_prediction.solver.solution_cache import SolutionCache, WarmStart, cache_root, problem_key, structure_key
 
 
-def _problem(backpack_kg: float = 0.0, speed_mps: float = 2.0, **overrides):
-    human = build_human_model(loads=Loads(backpack_kg=backpack_kg))
+def _problem(backpack_kg: float = 0.0, speed_mps: float = 2.0, subject=None, **overrides):
+    human = build_human_model(subject, loads=Loads(backpack_kg=backpack_kg))
     plan = make_gait_plan(speed_mps=speed_mps, foot_layout=FootLayout.from_model(human))
     ref = load_reference_stride(human)
     settings = FormulationSettings.load(overrides={"nodes": 4, "control_points": 9, "kinematic_rate_hz": 50.0,
@@ -89,6 +89,36 @@ def test_a_task_with_other_loads_starts_from_the_nearest_stored_loads(base, tmp_
     np.savez(tmp_path / "stride_old.npz", x=unloaded.x, lam_x=unloaded.lam_x, lam_g=unloaded.lam_g)
     assert cache.load_nearest(target) is not None
 
+
+
+def test_a_subject_of_another_body_mass_or_strength_starts_from_the_nearest_stored_masses(base, tmp_path):
+    """The subject's mass and strength are parameters of the node functions like the loads: the same variables,
+    rows and grid, so a stored solution of another body mass or strength (the same stature and sex) is a start,
+    the nearest in loads plus body mass first, then in strength; another stature is another problem."""
+    from jog_prediction.model import Subject
+
+    cache = SolutionCache(tmp_path)
+    rng = np.random.default_rng(4)
+    points = [WarmStart(rng.normal(size=12), rng.normal(size=12), rng.normal(size=30)) for _ in range(3)]
+    cache.store(base, points[0])  # 83.26 kg, strength 1
+    cache.store(_problem(subject=Subject(mass_kg=100.0)), points[1])
+    cache.store(_problem(subject=Subject(strength_scale=1.5)), points[2])
+    heavier = _problem(subject=Subject(mass_kg=91.6))
+    assert structure_key(heavier) == structure_key(base) and problem_key(heavier) != problem_key(base)
+    got = cache.load_nearest(heavier)  # 8.3 kg from the stored 83.26 kg subjects, 8.4 kg from the 100 kg one
+    np.testing.assert_array_equal(got.x, points[0].x)
+    assert got.origin == "backpack 0 kg, left hand 0 kg, body mass 83.26 kg"
+    got = cache.load_nearest(_problem(subject=Subject(mass_kg=95.0)))
+    np.testing.assert_array_equal(got.x, points[1].x)
+    got = cache.load_nearest(_problem(subject=Subject(strength_scale=1.4)))  # the same mass: the nearest strength
+    np.testing.assert_array_equal(got.x, points[2].x)
+    assert got.origin == "backpack 0 kg, left hand 0 kg, strength x 1.5"
+    # a 10 kg backpack on the 83.26 kg subject is nearer the stored subject without it than a 100 kg subject
+    got = cache.load_nearest(_problem(backpack_kg=10.0, subject=Subject(mass_kg=85.0)))
+    np.testing.assert_array_equal(got.x, points[0].x)
+    assert structure_key(_problem(subject=Subject(stature_m=1.7))) != structure_key(base)
+    assert structure_key(_problem(subject=Subject(sex="female"))) != structure_key(base)
+    assert cache.load_nearest(_problem(subject=Subject(stature_m=1.7))) is None
 
 
 def test_the_look_ups_read_each_stored_file_once_and_follow_its_changes(base, tmp_path, monkeypatch):

@@ -138,8 +138,9 @@ _KEPT_LOCK = threading.Lock()
 
 
 def _nlp_key(problem: StrideProblem, rows: np.ndarray | None) -> tuple | None:
-    """What an NLP serves alike: the problem without its loads, its node functions and the rows IPOPT sees; None
-    for a step (its boundary rows move with the loads)."""
+    """What an NLP serves alike: the problem without its loads and its subject's body mass and strength
+    (structure_key), its node functions and the rows IPOPT sees; None for a step (its boundary rows move with the
+    loads)."""
     if problem.boundary is not None:
         return None
     return (structure_key(problem), node_compile_flags(problem),

@@ -440,8 +440,9 @@ class StrideNLP:
         self._derivative_cache: dict[int, tuple[np.ndarray, tuple[np.ndarray, ...]]] = {}
 
     def rebind(self, problem: StrideProblem) -> None:
-        """Serve ``problem`` from now on: one that differs from this NLP's only in its loads, which the node
-        functions take as parameters (the same functions, time grids, rows, objective and bounds), so the index
+        """Serve ``problem`` from now on: one that differs from this NLP's only in its loads or its subject's body
+        mass and strength, which the node functions take as parameters (the same functions, time grids, rows,
+        objective and bounds), so the index
         maps and patterns built above hold for it. ~0.8 s of a load re-plan's set-up (solver/ipopt.py)."""
         old = self.problem
         if (len(problem.groups) != len(old.groups) or problem.boundary is not None or old.boundary is not None

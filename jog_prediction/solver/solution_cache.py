@@ -8,8 +8,10 @@ functions' expression graphs and the initial guess. Another solve with the same 
 pipeline audits every solution). A start that does not converge falls back to the full staged solve.
 
 A task not solved before but differing from a stored one only in its loads (backpack, hand: the thesis's load
-studies) starts the same way from the stored solution with the nearest loads (``load_nearest``): the
-variables, rows and time grid are the same, only the masses differ. (From the unloaded thesis task the 40 lb
+studies) or its subject's body mass and strength starts the same way from the stored solution with the nearest
+masses (``load_nearest``): the variables, rows and time grid are the same, only the node functions' parameters
+differ (formulation/stride.py: the loads' inertias, the subject's numbers). A subject of another stature or sex
+has another reference motion and plan: no such start. (From the unloaded thesis task the 40 lb
 backpack's last stage converges in 63 iterations, a 10 % heavier one from the 40 lb solution in 9: a start that
 nearly holds its task's rows runs with a small barrier parameter, solver/ipopt.py.)
 
@@ -20,7 +22,7 @@ reference at the same stride phase.
 
 Where: ``$JOG_PREDICTION_CACHE/solutions`` (default ``~/.cache/jog_prediction/solutions``), one ``.npz`` per
 key, written to a temporary name and renamed (concurrent solves never read half a file). The look-ups compare
-the files' headers (structure, loads, speed family and speed), which a process reads once per file version.
+the files' headers (structure, loads, body mass and strength, speed family and speed), which a process reads once per file version.
 """
 from __future__ import annotations
 
@@ -107,9 +109,12 @@ def _function_digest(function) -> bytes:
 
 
 def structure_key(problem: StrideProblem) -> str:
-    """A hash of the problem without its loads: equal keys, the same variables, rows and time grid (the
-    subject, plan, settings, reference and bounds equal), so one's solution is a start for the other."""
-    return _hash((repr(problem.human.subject), repr(problem.human.dof_names), repr(problem.plan),
+    """A hash of the problem without its loads and its subject's body mass and strength: equal keys, the same
+    variables, rows and time grid (the stature, sex, plan, settings, reference and bounds equal: none of them
+    depends on the masses or the strength, which reach the node functions as parameters), so one's solution is a
+    start for the other."""
+    subject = problem.human.subject
+    return _hash((repr((subject.stature_m, subject.sex)), repr(problem.human.dof_names), repr(problem.plan),
                   repr(_what_it_solves(problem))),
                  [*_arrays(problem),
                   *(f"{group.name} {group.rows.blocks} {group.times.size}".encode() for group in problem.groups),
@@ -148,6 +153,10 @@ def _loads(problem: StrideProblem) -> np.ndarray:
     return np.array([problem.human.loads.backpack_kg, problem.human.loads.left_hand_kg])
 
 
+def _mass_strength(problem: StrideProblem) -> np.ndarray:
+    return np.array([problem.human.subject.mass_kg, problem.human.subject.strength_scale])
+
+
 class SolutionCache:
     def __init__(self, root: str | os.PathLike[str] | None = None) -> None:
         self.root = Path(root) if root is not None else cache_root()
@@ -175,7 +184,8 @@ class SolutionCache:
                               deviation=reference_deviation(problem, warm.x))
             with os.fdopen(fd, "wb") as fh:
                 np.savez(fh, x=warm.x, lam_x=warm.lam_x, lam_g=warm.lam_g,
-                         structure=np.array(structure_key(problem)), loads_kg=_loads(problem), **mapped)
+                         structure=np.array(structure_key(problem)), loads_kg=_loads(problem),
+                         subject=_mass_strength(problem), **mapped)
             os.replace(tmp, path)
         except BaseException:
             if os.path.exists(tmp):
@@ -213,13 +223,21 @@ class SolutionCache:
         return [(self.root / name, header) for name, (_, header) in now.items() if header is not None]
 
     def load_nearest(self, problem: StrideProblem) -> WarmStart | None:
-        """The stored solution of the same problem with the nearest loads (sum of |mass differences|), or None."""
-        want, loads = structure_key(problem), _loads(problem)
-        near = sorted((float(np.abs(np.asarray(h.loads_kg) - loads).sum()), str(path), h.loads_kg)
-                      for path, h in self._headers() if h.structure == want and h.loads_kg is not None)
-        return _first_readable(((path, other) for _, path, other in near), lambda data, other: WarmStart(
-            np.array(data["x"]), np.array(data["lam_x"]), np.array(data["lam_g"]),
-            origin=f"backpack {other[0]:g} kg, left hand {other[1]:g} kg"))
+        """The stored solution of the same problem with the nearest masses (the sum of the |differences| of the
+        loads and the body mass, then the nearest strength), or None."""
+        want, loads, (mass, strength) = structure_key(problem), _loads(problem), _mass_strength(problem)
+        near = sorted((float(np.abs(np.asarray(h.loads_kg) - loads).sum() + abs(h.subject[0] - mass)),
+                       abs(h.subject[1] - strength), str(path), (h.loads_kg, h.subject))
+                      for path, h in self._headers()
+                      if h.structure == want and h.loads_kg is not None and h.subject is not None)
+
+        def origin(other) -> str:
+            (backpack, hand), (m, s) = other
+            return (f"backpack {backpack:g} kg, left hand {hand:g} kg" + (f", body mass {m:g} kg" if m != mass else "")
+                    + (f", strength x {s:g}" if s != strength else ""))
+
+        return _first_readable(((path, other) for *_, path, other in near), lambda data, other: WarmStart(
+            np.array(data["x"]), np.array(data["lam_x"]), np.array(data["lam_g"]), origin=origin(other)))
 
     def load_nearest_speed(self, problem: StrideProblem) -> SpeedNeighbour | None:
         """The stored solution of the same straight stride at the nearest other speed (then step length), or None
@@ -255,6 +273,7 @@ class _Header:
 
     structure: str | None
     loads_kg: tuple[float, float] | None
+    subject: tuple[float, float] | None  # body mass (kg), strength scale
     family: str | None
     speed: tuple[float, float] | None  # speed (m/s), step length (m)
 
@@ -274,6 +293,7 @@ def _read_header(path: str) -> _Header | None:
         with np.load(path) as data:
             files = data.files
             return _Header(str(data["structure"]) if "structure" in files else None, pair(data, "loads_kg"),
-                           str(data["family"]) if "family" in files else None, pair(data, "speed"))
+                           pair(data, "subject"), str(data["family"]) if "family" in files else None,
+                           pair(data, "speed"))
     except _UNREADABLE:
         return None  # not a start
