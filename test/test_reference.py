@@ -216,6 +216,27 @@ def test_events_of_the_trial(motion, human):
     assert 0.6 < r1 - r0 < 0.8
 
 
+@pytest.mark.parametrize("stature_m", [1.95, 2.1])
+def test_a_tall_subjects_events_are_the_trials_and_its_stride_is_cut(trial, stature_m):
+    """On a model taller than the trial's subject, the trial's angles lift the planted foot's lowest point for
+    60-100 ms within the stance: that is no swing (detect_events' min_swing_s), so the events are the default
+    model's (two right strikes around one left) and the stride is cut as for it (before: "no right strike
+    between the left strikes", for statures the task schema accepts)."""
+    from jog_prediction.model import Subject
+
+    tall = build_human_model(Subject(stature_m=stature_m, mass_kg=95.0))
+    ev = detect_events(map_trial(trial, model_hip_half_width(tall)), tall)
+    assert len(ev.strikes_s["right"]) == 2 and len(ev.strikes_s["left"]) == 1
+    assert ev.strikes_s["right"][0] < ev.strikes_s["left"][0] < ev.strikes_s["right"][1]
+    # without the minimum swing the lifted foot is a strike and a toe-off of its own
+    short = detect_events(map_trial(trial, model_hip_half_width(tall)), tall, min_swing_s=0.0)
+    assert len(short.strikes_s["left"]) + len(short.strikes_s["right"]) > 3
+    from jog_prediction.reference import load_reference_stride
+
+    ref = load_reference_stride(tall)
+    assert ref.trial_stride_time_s == pytest.approx(0.69, abs=0.02) and 0.4 <= ref.right_strike_phase <= 0.6
+
+
 def test_stride_numbers(stride):
     assert stride.n_samples == 100 and stride.q.shape == (100, NDOF)
     assert stride.trial_stride_time_s == pytest.approx(0.69, abs=0.02)

@@ -92,8 +92,9 @@ def _debounce(planted: np.ndarray, min_frames: int) -> np.ndarray:
 
 
 def detect_events(motion: MappedMotion, human, plant_speed_fraction: float = 0.3,
-                  min_interval_s: float = 0.05) -> GaitEvents:
-    """Foot strikes and toe-offs of ``motion`` from our model's contact points (module docstring)."""
+                  min_interval_s: float = 0.05, min_swing_s: float = 0.2) -> GaitEvents:
+    """Foot strikes and toe-offs of ``motion`` from our model's contact points (module docstring). A foot off the
+    ground for less than ``min_swing_s`` between two planted intervals did not swing: it stays planted."""
     t = motion.time_s
     dt = float(np.mean(np.diff(t)))
     pts = contact_points(human, motion.q)
@@ -110,6 +111,13 @@ def detect_events(motion: MappedMotion, human, plant_speed_fraction: float = 0.3
         planted = (speed < threshold) & (z < z.min() + 0.5 * (z.max() - z.min()))
         # The lowest point hops from heel to toe and the IK is noisy: brief blips are not events.
         planted = _debounce(planted, max(1, round(min_interval_s / dt)))
+        # On a model taller than the trial's subject (1.95 m and up) the planted foot's lowest point lifted for
+        # 60-100 ms within the stance (the trial's angles on longer segments): a strike and a toe-off of their own,
+        # and then no stride could be cut ("no right strike between the left strikes"). A running or walking
+        # swing lasts 0.3 s or more.
+        for value, a, b in _runs(planted):
+            if not value and a > 0 and b < planted.size and (b - a) * dt < min_swing_s:
+                planted[a:b] = True
         # a trial that starts or ends planted has no event there
         s, o = _crossings(t, planted, speed, threshold)
         strikes[side], offs[side] = tuple(s), tuple(o)
