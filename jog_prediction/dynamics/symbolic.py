@@ -29,11 +29,12 @@ class _Joint:
     parent: int
     prismatic: bool
     axis: np.ndarray  # unit axis in the joint frame
-    placement_R: np.ndarray  # joint placement in the parent joint frame
-    placement_p: np.ndarray
+    # The joint placement's translation and the body's CoM and inertia, which may be parameters, are in
+    # SymbolicModel._numbers; the mass and CoM here serve the structure (the root, the loads' bodies) and
+    # center_of_mass_function, which takes no parameters.
+    placement_R: np.ndarray  # joint placement's rotation in the parent joint frame
     mass: float
     com: np.ndarray  # in the joint frame
-    inertia_com: np.ndarray  # rotational inertia about the CoM, joint-frame axes
 
 
 def _skew(a: np.ndarray) -> np.ndarray:
@@ -63,10 +64,8 @@ def _tree(model: pin.Model) -> list[_Joint]:
             prismatic=prismatic,
             axis=(lin if prismatic else ang).copy(),
             placement_R=np.array(M.rotation),
-            placement_p=np.array(M.translation),
             mass=float(I.mass),
             com=np.array(I.lever),
-            inertia_com=np.array(I.inertia),
         ))
     return joints
 
@@ -195,12 +194,10 @@ class SymbolicModel:
             value = numbers.__getitem__
         else:
             layout, par = constants
-            if _model_structure(model) != layout.structure:
-                raise ValueError("constants: the model does not have the layout's structure")
             if par.numel() != layout.size:
                 raise ValueError(f"constants: {layout.size} entries, got {par.numel()}")
+            layout.values(model)  # the model must fit the layout: its structure, and its zeros where the layout's are
             slot = {k: n for n, k in enumerate(layout.entries)}
-            layout.values(model)  # the model must fit the layout (its zeros are the layout's zeros)
             value = lambda k: par[slot[k]] if k in slot else 0.0  # noqa: E731
 
         def vector(what: str, whose: str):

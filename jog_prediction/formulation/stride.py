@@ -481,16 +481,16 @@ def _cached_node_functions(human: HumanModel, settings: FormulationSettings):
 
     def build():
         base = _unloaded_model(human.subject)
-        return _node_functions(base, layout, *_subject_limits(base.subject), settings)
+        return _node_functions(base, layout, _subject_limits(base.subject)[1], settings)
 
     return _NODE_FUNCTIONS.get(layout, build, depends_on)
 
 
-def _node_functions(base: HumanModel, layout: SubjectLayout, torque: TorqueLimits, strength: StrengthModel,
+def _node_functions(base: HumanModel, layout: SubjectLayout, strength: StrengthModel,
                     settings: FormulationSettings):
     """The node functions of ``base``'s tree with the loads' inertias and the subject's numbers (``layout``) as
-    parameters: ``base`` (a subject without loads), ``torque`` and ``strength`` give the structure and the
-    strength curves' shapes, and no number that differs between subjects."""
+    parameters: ``base`` (a subject without loads) and ``strength`` give the structure and the strength curves'
+    shapes, and no number that differs between subjects."""
     q = ca.SX.sym("q", NDOF)
     v = ca.SX.sym("v", NDOF)
     a = ca.SX.sym("a", NDOF)
@@ -507,7 +507,7 @@ def _node_functions(base: HumanModel, layout: SubjectLayout, torque: TorqueLimit
     # ground_wrench rows; everything downstream sees w. Written through W(q, q', q'') directly, every torque
     # row of both legs depended on all 55 DOFs (the stance foot carries the whole body), and those dense rows
     # were most of the KKT factorisation's work.
-    act = torque.actuated_indices
+    act = layout.actuated
     strength_idx = list(strength.dof_indices)
     # The strength DOFs' torques are lifted too (w's entries after the wrench, each in units of its DOF's URDF
     # effort), tied to the motion's by the strength_torque rows: their strength and effort_cap rows then see one

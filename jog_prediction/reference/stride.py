@@ -79,15 +79,22 @@ def _runs(flags: np.ndarray) -> list[tuple[bool, int, int]]:
     return [(bool(flags[a]), int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
 
 
-def _debounce(planted: np.ndarray, min_frames: int) -> np.ndarray:
-    """Fill inner gaps shorter than ``min_frames``, then drop planted runs shorter than it."""
+def _fill_gaps(planted: np.ndarray, min_frames: int) -> None:
+    """Fill (in place) the inner gaps shorter than ``min_frames``."""
+    for value, a, b in _runs(planted):
+        if not value and a > 0 and b < planted.size and b - a < min_frames:
+            planted[a:b] = True
+
+
+def _debounce(planted: np.ndarray, min_frames: int, min_swing_frames: int = 0) -> np.ndarray:
+    """Fill inner gaps shorter than ``min_frames``, drop planted runs shorter than it, then fill the gaps left that
+    are shorter than ``min_swing_frames``."""
     out = planted.copy()
-    for value, a, b in _runs(out):
-        if not value and a > 0 and b < out.size and b - a < min_frames:
-            out[a:b] = True
+    _fill_gaps(out, min_frames)
     for value, a, b in _runs(out):
         if value and b - a < min_frames:
             out[a:b] = False
+    _fill_gaps(out, min_swing_frames)
     return out
 
 
@@ -110,14 +117,11 @@ def detect_events(motion: MappedMotion, human, plant_speed_fraction: float = 0.3
         speed = np.hypot(vel[:, 0], vel[:, 1])
         planted = (speed < threshold) & (z < z.min() + 0.5 * (z.max() - z.min()))
         # The lowest point hops from heel to toe and the IK is noisy: brief blips are not events.
-        planted = _debounce(planted, max(1, round(min_interval_s / dt)))
-        # On a model taller than the trial's subject (1.95 m and up) the planted foot's lowest point lifted for
-        # 60-100 ms within the stance (the trial's angles on longer segments): a strike and a toe-off of their own,
-        # and then no stride could be cut ("no right strike between the left strikes"). A running or walking
-        # swing lasts 0.3 s or more.
-        for value, a, b in _runs(planted):
-            if not value and a > 0 and b < planted.size and (b - a) * dt < min_swing_s:
-                planted[a:b] = True
+        # The swing: on a model taller than the trial's subject (1.95 m and up) the planted foot's lowest point
+        # lifted for 60-100 ms within the stance (the trial's angles on longer segments): a strike and a toe-off of
+        # their own, and then no stride could be cut ("no right strike between the left strikes"). A running or
+        # walking swing lasts 0.3 s or more.
+        planted = _debounce(planted, max(1, round(min_interval_s / dt)), round(min_swing_s / dt))
         # a trial that starts or ends planted has no event there
         s, o = _crossings(t, planted, speed, threshold)
         strikes[side], offs[side] = tuple(s), tuple(o)
