@@ -18,27 +18,16 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from solve_stride import _machine_probe  # noqa: E402  (the bench scripts are not a package)
+from solve_stride import _machine_probe, thesis_problem  # noqa: E402  (the bench scripts are not a package)
 
-from jog_msgs_py.task import load_task, thesis_task_path  # noqa: E402
 from jog_prediction.analysis import audit_motion  # noqa: E402
 from jog_prediction.formulation.settings import FormulationSettings  # noqa: E402
-from jog_prediction.formulation.stride import build_stride_problem, plan_reference, with_nodes  # noqa: E402
-from jog_prediction.gait.feet import FootLayout  # noqa: E402
-from jog_prediction.gait.plan import make_gait_plan  # noqa: E402
-from jog_prediction.model import Loads, Subject, build_human_model  # noqa: E402
-from jog_prediction.reference import load_reference_stride  # noqa: E402
+from jog_prediction.formulation.stride import with_nodes  # noqa: E402
 from jog_prediction.solver.ipopt import load_ipopt_plugin, sample_motion, solve_stride  # noqa: E402
 
 
 def _run(label: str, settings: FormulationSettings, max_time_s: float) -> None:
-    task = load_task(str(thesis_task_path()))
-    human = build_human_model(Subject(task.subject.stature_m, task.subject.mass_kg, task.subject.sex,
-                                       task.subject.strength_scale),
-                              Loads(task.loads.backpack_kg, task.loads.left_hand_kg))
-    plan = make_gait_plan(**task.gait_plan_kwargs(), foot_layout=FootLayout.from_model(human))
-    ref = load_reference_stride(human)
-    problem = build_stride_problem(human, plan, plan_reference(ref, plan, settings), ref.tracked, settings)
+    problem, _ = thesis_problem(settings=settings)
     last = settings.stages[-1]
     last_grid = with_nodes(problem, last.nodes) if last.nodes else problem
     sol = solve_stride(problem, max_wall_time_s=max_time_s)

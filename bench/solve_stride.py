@@ -75,6 +75,20 @@ def _machine_probe() -> str:
     return f"machine probe: Python loop {loop_s:.3f} s, 50 products 400x400 on one BLAS thread {mat_s:.3f} s"
 
 
+def thesis_problem(nodes: int | None = None, settings: FormulationSettings | None = None):
+    """The thesis's straight stride (its task file) as the benches solve it: (problem, gait plan); ``settings``
+    default to config/solver.yaml's (with ``nodes`` if given)."""
+    task = load_task(str(thesis_task_path()))
+    human = build_human_model(Subject(task.subject.stature_m, task.subject.mass_kg, task.subject.sex,
+                                       task.subject.strength_scale),
+                              Loads(task.loads.backpack_kg, task.loads.left_hand_kg))
+    plan = make_gait_plan(**task.gait_plan_kwargs(), foot_layout=FootLayout.from_model(human))
+    ref = load_reference_stride(human)
+    if settings is None:
+        settings = FormulationSettings.load(overrides={"nodes": nodes} if nodes else {})
+    return build_stride_problem(human, plan, plan_reference(ref, plan, settings), ref.tracked, settings), plan
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--nodes", type=int, default=None, help="time nodes (default: config/solver.yaml)")
@@ -84,17 +98,10 @@ def main() -> None:
 
     load_ipopt_plugin()
     print(_machine_probe())
-    task = load_task(str(thesis_task_path()))
     t0 = time.perf_counter()
-    human = build_human_model(Subject(task.subject.stature_m, task.subject.mass_kg, task.subject.sex,
-                                       task.subject.strength_scale),
-                              Loads(task.loads.backpack_kg, task.loads.left_hand_kg))
-    plan = make_gait_plan(**task.gait_plan_kwargs(), foot_layout=FootLayout.from_model(human))
-    ref = load_reference_stride(human)
-    overrides = {"nodes": args.nodes} if args.nodes else {}
-    settings = FormulationSettings.load(overrides=overrides)
-    T, v = plan.stride_time_s, plan.speed_mps
-    problem = build_stride_problem(human, plan, plan_reference(ref, plan, settings), ref.tracked, settings)
+    problem, plan = thesis_problem(args.nodes)
+    settings = problem.settings
+    T = plan.stride_time_s
     build_s = time.perf_counter() - t0
     nlp = StrideNLP(problem)  # compiles the node functions where config/solver.yaml says so, once (then on disk)
     flags = node_compile_flags(problem)

@@ -1,0 +1,124 @@
+"""Where the straight stride's solve spends its time: per stage, per IPOPT iteration, per factorisation.
+
+    .venv/bin/python bench/solve_profile.py [--max-time-s 600] [--keep-journal PATH]
+
+One staged solve of the thesis stride (bench/solve_stride.py's problem) with IPOPT's journal written to a file at
+print level 7 and its timing statistics on. Per stage (one IPOPT run each): the KKT system's size, the iterations,
+MUMPS's numerical factorisations (more than one an iteration where IPOPT corrected the inertia: it factorises
+first without a perturbation, then with growing ones), the iterations whose accepted Hessian perturbation was
+not zero and its median, the largest count of surplus negative eigenvalues MUMPS reported, and IPOPT's wall time
+split into the search directions (the factorisations and solves), the Hessian and the other evaluations. The
+file output costs little at this level, but it is not the benched solve: bench/solve_stride.py times that.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import re
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from solve_stride import _machine_probe, thesis_problem  # noqa: E402  (the bench scripts are not a package)
+
+from jog_prediction.solver.ipopt import load_ipopt_plugin, solve_stride  # noqa: E402
+
+_TIMERS = {"overall": "OverallAlgorithm", "search": "ComputeSearchDirection", "hessian": " Lagrangian Hessian",
+           "evaluations": "Function Evaluations"}
+
+
+@dataclasses.dataclass
+class RunProfile:
+    """What one IPOPT run's journal says (parse_journal)."""
+
+    variables: int = 0
+    equalities: int = 0
+    inequalities: int = 0
+    iterations: int = 0
+    factorisations: int = 0
+    perturbed: list[float] = dataclasses.field(default_factory=list)  # accepted delta_x > 0, one per such iteration
+    surplus_negative: int = 0  # the most negative eigenvalues MUMPS found beyond the rows' count
+    factor_doubles: int = 0
+    wall_s: dict[str, float] = dataclasses.field(default_factory=dict)
+
+
+def _count(text: str, label: str) -> int:
+    m = re.search(re.escape(label) + r"[.: ]*(\d+)", text)
+    return int(m.group(1)) if m else 0
+
+
+def parse_journal(text: str) -> list[RunProfile]:
+    """The IPOPT runs of a journal (print level >= 7, timing statistics on), in order."""
+    runs = []
+    for part in text.split("This is Ipopt version")[1:]:
+        r = RunProfile(variables=_count(part, "Total number of variables"),
+                       equalities=_count(part, "Total number of equality constraints"),
+                       inequalities=_count(part, "Total number of inequality constraints"),
+                       iterations=_count(part, "Number of Iterations"),
+                       factorisations=part.count("for numerical factorization."))
+        r.factorisations //= 2  # "Calling MUMPS-2 for ..." and "Done with MUMPS-2 for ..."
+        r.perturbed = [float(v) for v in re.findall(r"Perturbation parameters: delta_x=(\S+)", part) if float(v) > 0]
+        surplus = [int(a) - int(b) for a, b in re.findall(r"negevals_ = (\d+), but numberOfNegEVals = (\d+)", part)]
+        r.surplus_negative = max([s for s in surplus if s > 0], default=0)
+        doubles = re.findall(r"INFO\(9\)\) = (\d+)", part)
+        r.factor_doubles = int(doubles[-1]) if doubles else 0
+        for key, label in _TIMERS.items():
+            m = re.search(re.escape(label) + r"\.*:\s*\S+ \(sys:\s*\S+ wall:\s*(\S+)\)", part)
+            if m:
+                r.wall_s[key] = float(m.group(1))
+        runs.append(r)
+    return runs
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--max-time-s", type=float, default=600.0)
+    ap.add_argument("--keep-journal", type=Path, default=None, help="where to keep IPOPT's journal (default: a temp file)")
+    args = ap.parse_args()
+
+    load_ipopt_plugin()
+    print(_machine_probe())
+    problem, _ = thesis_problem()
+    journal = args.keep_journal or Path(tempfile.mkdtemp()) / "ipopt_journal.txt"
+    journal.unlink(missing_ok=True)
+    ipopt = dict(problem.settings.ipopt)
+    ipopt.update(output_file=str(journal), file_print_level=7, file_append="yes", print_timing_statistics="yes")
+    problem = dataclasses.replace(problem, settings=dataclasses.replace(problem.settings, ipopt=tuple(ipopt.items())))
+    t = time.perf_counter()
+    sol = solve_stride(problem, max_wall_time_s=args.max_time_s)
+    wall = time.perf_counter() - t
+    runs = parse_journal(journal.read_text())
+    stages = sol.summary.stages
+    if len(runs) != len(stages):
+        print(f"the journal holds {len(runs)} IPOPT runs for {len(stages)} stages: unlabelled")
+    print(f"{'stage':<56} {'KKT rows':>9} {'it':>4} {'fact':>5} {'/it':>5} {'perturbed':>9} {'med dx':>8} "
+          f"{'surplus':>7} {'MB':>5} {'IPOPT s':>8} {'search':>7} {'ms/fact':>7} {'Hessian':>7} {'eval':>6}")
+    tot = {"it": 0, "fact": 0, "overall": 0.0, "search": 0.0, "hessian": 0.0}
+    for k, r in enumerate(runs):
+        name = stages[k].name if len(runs) == len(stages) else f"run {k + 1}"
+        w = r.wall_s
+        per_fact = 1e3 * w.get("search", float("nan")) / r.factorisations if r.factorisations else float("nan")
+        med = f"{statistics.median(r.perturbed):.1e}" if r.perturbed else "-"
+        print(f"{name[:56]:<56} {r.variables + r.equalities + r.inequalities:9d} {r.iterations:4d} "
+              f"{r.factorisations:5d} {r.factorisations / max(r.iterations, 1):5.2f} {len(r.perturbed):9d} {med:>8} "
+              f"{r.surplus_negative:7d} {8 * r.factor_doubles / 1e6:5.1f} {w.get('overall', 0):8.1f} "
+              f"{w.get('search', 0):7.1f} {per_fact:7.0f} {w.get('hessian', 0):7.1f} {w.get('evaluations', 0):6.1f}")
+        tot["it"] += r.iterations
+        tot["fact"] += r.factorisations
+        for key in ("overall", "search", "hessian"):
+            tot[key] += w.get(key, 0.0)
+    print(f"all stages: {tot['it']} iterations, {tot['fact']} factorisations ({tot['fact'] / max(tot['it'], 1):.2f} an "
+          f"iteration), IPOPT {tot['overall']:.1f} s of which search directions {tot['search']:.1f} s and the Hessian "
+          f"{tot['hessian']:.1f} s; the solve {wall:.1f} s (set-up included), success {sol.summary.success}")
+    print("columns: fact = MUMPS numerical factorisations; perturbed = iterations whose accepted Hessian "
+          "perturbation delta_x > 0 (med dx its median); surplus = the most negative eigenvalues beyond the rows' "
+          "count in a rejected factorisation; MB = the factors' doubles; seconds are IPOPT's wall timers")
+    print(f"journal: {journal}")
+    print(_machine_probe())
+
+
+if __name__ == "__main__":
+    main()
