@@ -58,8 +58,7 @@ def parse_journal(text: str) -> list[RunProfile]:
                        equalities=_count(part, "Total number of equality constraints"),
                        inequalities=_count(part, "Total number of inequality constraints"),
                        iterations=_count(part, "Number of Iterations"),
-                       factorisations=part.count("for numerical factorization."))
-        r.factorisations //= 2  # "Calling MUMPS-2 for ..." and "Done with MUMPS-2 for ..."
+                       factorisations=part.count("Calling MUMPS-2 for numerical factorization"))
         r.perturbed = [float(v) for v in re.findall(r"Perturbation parameters: delta_x=(\S+)", part) if float(v) > 0]
         surplus = [int(a) - int(b) for a, b in re.findall(r"negevals_ = (\d+), but numberOfNegEVals = (\d+)", part)]
         r.surplus_negative = max([s for s in surplus if s > 0], default=0)
