@@ -63,6 +63,31 @@ def test_the_compiled_node_functions_equal_the_sx_ones(tmp_path, monkeypatch):
                 np.testing.assert_array_equal(np.array(x), np.array(y))
     assert _node_functions_of(kin, ("-O1",)) is not sx  # kept apart from the SX set
 
+    # A later process finds the compiled functions by what derives them, before it builds any derivative: the
+    # same libraries, the same values and patterns, nothing compiled.
+    import casadi as ca
+
+    def not_built(*args, **kwargs):
+        raise AssertionError("a derivative was built although its compiled library is on disk")
+
+    with monkeypatch.context() as m:
+        m.setattr(ca, "jacobian", not_built)
+        m.setattr(ca, "hessian", not_built)
+        again = _NodeFunctions(kin, ("-O1",))
+    assert [f.class_name() for f in again.functions] == ["SXFunction", "External", "External"]
+    assert again.jac_sp_node == cc.jac_sp_node and again.hess_sp_node == cc.hess_sp_node
+    z, p = rng.normal(scale=0.5, size=165), kin.params[:, 0]
+    lam = rng.normal(size=sx.R)
+    for f_cc, f_again, extra in zip(cc.functions, again.functions, ([], [], [lam, np.zeros(0)])):
+        for x, y in zip(f_cc.call([z, p, *extra]), f_again.call([z, p, *extra])):
+            np.testing.assert_array_equal(np.array(x), np.array(y))
+    # a library gone from the cache: built and compiled again
+    for lib in (tmp_path / "codegen").glob("*_hess_*.so"):
+        lib.unlink()
+    before = codegen.compile_seconds()
+    rebuilt = _NodeFunctions(kin, ("-O1",))
+    assert codegen.compile_seconds() > before and [f.class_name() for f in rebuilt.functions][1:] == ["External"] * 2
+
 
 def test_the_compile_setting_and_its_environment_override(monkeypatch):
     monkeypatch.delenv(codegen.ENV, raising=False)

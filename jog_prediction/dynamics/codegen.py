@@ -2,7 +2,9 @@
 
 The cache key is a hash of the Function's serialised expression graph plus the compiler flags, so a changed
 formulation or model tree compiles once and is reused by every later process (the subject and the loads are
-inputs of the node functions, not part of their graph: formulation/stride.py).
+inputs of the node functions, not part of their graph: formulation/stride.py). Functions that are expensive to
+build (the node derivatives) are also found by a recipe, what they are derived from, so that a later process
+loads their libraries without building them (``compiled_by_recipe``).
 """
 from __future__ import annotations
 
@@ -16,6 +18,7 @@ import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
+from typing import Callable, Sequence
 
 import casadi as ca
 
@@ -57,22 +60,48 @@ def compile_seconds() -> float:
     return _compile_s
 
 
-def compiled_all(fns, flags: tuple[str, ...] = ("-O1",)) -> tuple[ca.Function, ...]:
-    """``compiled`` of each function, the compilers run two at a time (gcc uses one core); the compile time counted
-    is the batch's wall time."""
-    global _compile_s
+def compiled_by_recipe(recipe: str | None, build: Callable[[], Sequence[ca.Function]],
+                       flags: tuple[str, ...] = ("-O1",)) -> tuple[ca.Function, ...]:
+    """The functions that ``build`` makes, compiled (each as ``compiled``; the compilers run two at a time, gcc uses
+    one core, and the compile time counted is the batch's wall time). They are found by ``recipe`` (text that
+    determines them: e.g. the expressions they are derived from and the code that derives them) before anything
+    is built: building large derivative functions and serialising them for ``compiled``'s key took a fresh process
+    ~1.4 s for the dynamic node. On a miss (or a library gone; or ``recipe`` None: no look-up), ``build``, compile
+    and record the libraries."""
+    cc = compiler()
+    key = hashlib.sha256("|".join((recipe or "", ca.__version__, cc, " ".join(flags))).encode()).hexdigest()[:20]
+    manifest = cache_dir() / f"recipe_{key}.txt"
+    if recipe is not None and manifest.exists():
+        entries = [line.split(" ", 1) for line in manifest.read_text().splitlines() if line]
+        if entries and all(len(e) == 2 and Path(e[1]).exists() for e in entries):
+            return tuple(ca.external(name, path) for name, path in entries)
+    fns = tuple(build())
     started, spent = time.perf_counter(), []
     with ThreadPoolExecutor(max_workers=2) as pool:
-        out = tuple(pool.map(lambda f: compiled(f, flags, spent), fns))
-    if spent:
-        with _lock:
-            _compile_s += time.perf_counter() - started
-    return out
+        libs = tuple(pool.map(lambda f: _library(f, flags, spent), fns))
+    _count_compile(started, spent)
+    if recipe is not None:
+        tmp = manifest.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text("".join(f"{f.name()} {lib}\n" for f, lib in zip(fns, libs)))
+        os.replace(tmp, manifest)  # atomic, as the libraries
+    return tuple(ca.external(f.name(), str(lib)) for f, lib in zip(fns, libs))
 
 
 def compiled(fn: ca.Function, flags: tuple[str, ...] = ("-O1",), spent: list | None = None) -> ca.Function:
     """``fn`` as a compiled external Function with the same name, inputs and outputs. The compile's seconds go to
-    ``compile_seconds()``, or (compiled_all) to ``spent``."""
+    ``compile_seconds()``, or (compiled_by_recipe) to ``spent``."""
+    return ca.external(fn.name(), str(_library(fn, flags, spent)))
+
+
+def _count_compile(started: float, spent: list) -> None:
+    global _compile_s
+    if spent:
+        with _lock:
+            _compile_s += time.perf_counter() - started
+
+
+def _library(fn: ca.Function, flags: tuple[str, ...], spent: list | None) -> Path:
+    """The compiled library of ``fn`` in the cache, compiled first if it is not there."""
     global _compile_s
     cc = compiler()
     key = hashlib.sha256((fn.serialize() + "|" + cc + "|" + " ".join(flags)).encode()).hexdigest()[:20]
@@ -83,7 +112,7 @@ def compiled(fn: ca.Function, flags: tuple[str, ...] = ("-O1",), spent: list | N
         print(f"jog_prediction: compiling {name} ({fn.n_instructions()} instructions, {' '.join(flags)}; once, then "
               f"loaded from {cache_dir()})", file=sys.stderr, flush=True)
         with tempfile.TemporaryDirectory(dir=cache_dir()) as tmp:
-            # into the directory by prefix, not by changing the working directory: compiled_all runs two at a time
+            # into the directory by prefix, not by changing the working directory: compiled_by_recipe runs two at a time
             gen = ca.CodeGenerator(f"{name}.c")
             gen.add(fn)
             gen.generate(tmp + os.sep)
@@ -100,4 +129,4 @@ def compiled(fn: ca.Function, flags: tuple[str, ...] = ("-O1",), spent: list | N
             with _lock:
                 _compile_s += took
         print(f"jog_prediction: compiled {name} in {took:.0f} s", file=sys.stderr, flush=True)
-    return ca.external(name, str(lib))
+    return lib

@@ -23,13 +23,14 @@ stride) is ||A x - b||^2, quadratic too. (w1, w2, w3) are the NLP parameters, so
 """
 from __future__ import annotations
 
+import inspect
 import sys
 import weakref
 
 import casadi as ca
 import numpy as np
 
-from ..dynamics.codegen import compile_flags, compiled_all
+from ..dynamics.codegen import compile_flags, compiled_by_recipe
 from ..formulation.stride import StrideProblem, linear_rows
 from ..model.joints import NDOF
 from ..object_cache import ObjectCache
@@ -107,47 +108,52 @@ class _NodeFunctions:
         if tau_n.numel() and not nw:  # hess_lag adds the effort's J'J to the dense node Hessians of lifted groups
             raise ValueError(f"node group {group.name}: an effort term needs the group's lifted variables")
         self.R = R = g.shape[0]
-        lam = ca.SX.sym("lam", R)
-        effort = ca.sumsqr(tau_n)
-        zw = ca.vertcat(z, w)
-        # one Jacobian of the rows and the normalised torques together: 218 k instructions for the dynamic node
-        # against 252 k for the rows' alone (CasADi picks its AD sweeps for the joint pattern)
-        jac_all = ca.jacobian(ca.vertcat(g, tau_n), zw)
-        jac, jt = jac_all[:R, :], jac_all[R:, :]
-        jac_out = [jac, ca.densify(2.0 * ca.mtimes(jt.T, tau_n))]  # the effort's gradient
-        # The effort's curvature, sig * (2 J'J + 2 sum_i tau_i Hess(tau_i)) with J the normalised torques'
-        # Jacobian, is formed outside the SX Hessian, which is of lam'g + mu'tau with mu an input: 2 sig J'J in
-        # hess_lag with numpy's batched matrix product (as SX it was 806 k of the dynamic node Hessian's 1.18 M
-        # instructions), and the torques' own second derivatives through mu = 2 sig tau (the exact effort
-        # Hessian), or mu = 0 (the Gauss-Newton one: config/solver.yaml, effort_hessian; positive semi-definite,
-        # the constraints' curvature exact). The torques are rows of g already (strength_torque, torque limits),
-        # so mu costs the SX Hessian ~0.04 % more instructions; the exact effort Hessian as SX (sig * effort in
-        # the Lagrangian) took 1.04 M against 382 k, and its build 1.1 s against 0.6 s (session 22). With mu = 0
-        # the values are the plain lam'g Hessian's to the bit, so both effort Hessians share this one function.
         self.numeric_effort = bool(tau_n.numel())
         self.n_tau, self.jt_flat, self.hess_flat = int(tau_n.numel()), None, None
-        mu = ca.SX.sym("mu", self.n_tau)
-        hess = ca.hessian(ca.dot(lam, g) + ca.dot(mu, tau_n), zw)[0]
-        if self.numeric_effort:
-            jac_out += [jt, tau_n]
-            jr, jc = (np.asarray(v) for v in jt.sparsity().get_triplet())
         ins = [z, w, p] if nw else [z, p]
         name = group.name
-        self.functions = (ca.Function(f"{name}_val", ins, [g, effort]),
-                          ca.Function(f"{name}_jac", ins, jac_out),
-                          ca.Function(f"{name}_hess", ins + [lam, mu], [hess]))
+
+        def derivatives() -> tuple[ca.Function, ca.Function]:
+            lam = ca.SX.sym("lam", R)
+            zw = ca.vertcat(z, w)
+            # one Jacobian of the rows and the normalised torques together: 218 k instructions for the dynamic node
+            # against 252 k for the rows' alone (CasADi picks its AD sweeps for the joint pattern)
+            jac_all = ca.jacobian(ca.vertcat(g, tau_n), zw)
+            jac, jt = jac_all[:R, :], jac_all[R:, :]
+            jac_out = [jac, ca.densify(2.0 * ca.mtimes(jt.T, tau_n))]  # the effort's gradient
+            # The effort's curvature, sig * (2 J'J + 2 sum_i tau_i Hess(tau_i)) with J the normalised torques'
+            # Jacobian, is formed outside the SX Hessian, which is of lam'g + mu'tau with mu an input: 2 sig J'J in
+            # hess_lag with numpy's batched matrix product (as SX it was 806 k of the dynamic node Hessian's 1.18 M
+            # instructions), and the torques' own second derivatives through mu = 2 sig tau (the exact effort
+            # Hessian), or mu = 0 (the Gauss-Newton one: config/solver.yaml, effort_hessian; positive semi-definite,
+            # the constraints' curvature exact). The torques are rows of g already (strength_torque, torque limits),
+            # so mu costs the SX Hessian ~0.04 % more instructions; the exact effort Hessian as SX (sig * effort in
+            # the Lagrangian) took 1.04 M against 382 k, and its build 1.1 s against 0.6 s (session 22). With mu = 0
+            # the values are the plain lam'g Hessian's to the bit, so both effort Hessians share this one function.
+            mu = ca.SX.sym("mu", self.n_tau)
+            hess = ca.hessian(ca.dot(lam, g) + ca.dot(mu, tau_n), zw)[0]
+            if self.numeric_effort:
+                jac_out += [jt, tau_n]
+            return (ca.Function(f"{name}_jac", ins, jac_out), ca.Function(f"{name}_hess", ins + [lam, mu], [hess]))
+
+        derived = None
         if flags:
-            # CasADi's C code of the same expressions, compiled once per settings (every subject and load shares them) and cached on disk
-            # (dynamics/codegen.py): the same values to the bit, the dynamic node's Jacobian 63 -> 9 ms and its
-            # Hessian 138 -> 24 ms for 83 nodes with -O1 (which took 45 and 143 s to compile; session 23). The value
-            # function stays SX: IPOPT's CasADi interface differentiates the NLP's f and g, which call it, when it
-            # builds its solver (a compiled function has no derivatives), and it is cheap (1-2 ms a grid).
+            # CasADi's C code of the same expressions, compiled once per settings (every subject and load shares
+            # them) and cached on disk (dynamics/codegen.py): the same values to the bit, the dynamic node's
+            # Jacobian 63 -> 9 ms and its Hessian 138 -> 24 ms for 83 nodes with -O1 (which took 45 and 143 s to
+            # compile; session 23). They are looked up by what derives them (the node's rows and torques, and this
+            # class's code) before they are built: building and serialising them took a fresh process ~1.4 s. The
+            # value function stays SX: IPOPT's CasADi interface differentiates the NLP's f and g, which call it,
+            # when it builds its solver (a compiled function has no derivatives), and it is cheap (1-2 ms a grid).
             try:
-                self.functions = (self.functions[0], *compiled_all(self.functions[1:], flags))
+                derived = compiled_by_recipe(_derivative_recipe(ins, g, tau_n), derivatives, flags)
             except (RuntimeError, OSError) as exc:  # no compiler, or it failed: the SX functions, which are exact
                 print(f"jog_prediction: the node functions of {name} run uncompiled: {exc}", file=sys.stderr,
                       flush=True)
-        self.jac_sp_node = jac.sparsity()
+        jac_fn, hess_fn = derived or derivatives()
+        self.functions = (ca.Function(f"{name}_val", ins, [g, ca.sumsqr(tau_n)]), jac_fn, hess_fn)
+        self.jac_sp_node = jac_fn.sparsity_out(0)
+        hess_sp = hess_fn.sparsity_out(0)
         # A group with lifted variables is assembled from dense node Hessians (see hess_lag) over z and the
         # leading lifted entries that have second derivatives (the ground wrench: the lifted torques enter every
         # row linearly and the effort not at all): the SX function's nonzeros are placed into them (column-major;
@@ -155,7 +161,9 @@ class _NodeFunctions:
         self.hess_dense = bool(nw)
         self.nw_curved = 0
         if self.hess_dense:
-            hr_, hc_ = (np.asarray(v) for v in hess.sparsity().get_triplet())
+            hr_, hc_ = (np.asarray(v) for v in hess_sp.get_triplet())
+            if self.numeric_effort:
+                jr, jc = (np.asarray(v) for v in jac_fn.sparsity_out(2).get_triplet())
             used = np.concatenate([hc_, jc]) if self.numeric_effort else hc_
             self.nw_curved = nwc = max(int(used.max()) + 1 - NZ, 0) if used.size else 0
             m = NZ + nwc
@@ -164,7 +172,17 @@ class _NodeFunctions:
             if self.numeric_effort:
                 self.jt_flat = jc * self.n_tau + jr  # positions in J' (m, n_tau), row-major
         else:
-            self.hess_sp_node = hess.sparsity()
+            self.hess_sp_node = hess_sp
+
+
+def _derivative_recipe(ins, g, tau_n) -> str | None:
+    """What the node derivative functions follow from: the node's rows and normalised torques (their serialised
+    expressions) and _NodeFunctions's code, which derives them; None where that code's source is not at hand."""
+    try:
+        code = inspect.getsource(_NodeFunctions)
+    except (OSError, TypeError):
+        return None
+    return ca.Function("recipe", ins, [g, tau_n]).serialize() + "|" + code
 
 
 # The derivative functions of the last few group functions. They depend on the group's function alone, not on
