@@ -23,6 +23,7 @@ stride) is ||A x - b||^2, quadratic too. (w1, w2, w3) are the NLP parameters, so
 """
 from __future__ import annotations
 
+import functools
 import inspect
 import sys
 import weakref
@@ -113,6 +114,7 @@ class _NodeFunctions:
         ins = [z, w, p] if nw else [z, p]
         name = group.name
 
+        @functools.cache  # built once: a failed compile falls back to the same functions
         def derivatives() -> tuple[ca.Function, ca.Function]:
             lam = ca.SX.sym("lam", R)
             zw = ca.vertcat(z, w)
