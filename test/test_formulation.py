@@ -184,6 +184,31 @@ def test_hand_assembled_derivatives_equal_casadi_ad(variant, request):
     assert not np.any((H_ref != 0) & ~Hpat)
 
 
+def test_the_hessian_pattern_couples_a_dofs_control_points_only_where_their_b_splines_overlap(mean_free_problem):
+    """The tracking term couples a control point with the 3 on each side (cubic B-splines), the node rows within
+    their knot span's 4: declared beyond them, the KKT system's pattern joined the whole stride (MUMPS's fronts
+    and work grew by a half). A DOF tracked about its mean is the exception: its error's mean couples every
+    control point of it (the AD test above checks that the pattern holds every nonzero)."""
+    from jog_prediction.model.joints import DOF_INDEX
+
+    nlp = StrideNLP(mean_free_problem)
+    n = mean_free_problem.basis.n_ctrl
+    P = np.array(ca.DM(nlp.hess_sp, 1.0).full()) != 0
+    P = (P | P.T)[:n * NDOF, :n * NDOF].reshape(NDOF, n, NDOF, n)
+    far = np.abs(np.arange(n)[:, None] - np.arange(n)[None, :]) > 3
+    mean_free = DOF_INDEX["GT3"]
+    for i in range(NDOF):
+        block = P[i, :, i, :]
+        if i == mean_free:
+            assert block.all()
+        else:
+            assert not np.any(block & far), f"DOF {i}: entries between control points 4 or more apart"
+            assert block[~far].all()  # within the band, the tracking term's own entries
+    # and across DOFs nothing farther apart than a knot span's 4 control points either
+    other = ~np.eye(NDOF, dtype=bool)[:, None, :, None]
+    assert not np.any(P & far[None, :, None, :] & other)
+
+
 def _with_effort_hessian(problem, kind):
     import dataclasses
 

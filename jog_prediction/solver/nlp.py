@@ -393,7 +393,13 @@ class StrideNLP:
         for gr in self.groups:
             for f0 in np.unique(gr.first):
                 Hpat[:, f0:f0 + 4, :, f0:f0 + 4] |= gr.dof_pairs[:, None, :, None]
-        Hpat[np.arange(NDOF), :, np.arange(NDOF), :] = True
+        # The tracking term's own entries, as they are: banded per DOF (a control point's B-spline overlaps those of
+        # the 3 on each side), dense only for a DOF tracked about its mean (its error's mean couples the whole
+        # stride). Declared dense for every DOF, as until session 26, each DOF's control points were one clique: the
+        # whole motion coupled in the KKT system's pattern, MUMPS's largest front 796 rows and 6.3e8 operations a
+        # factorisation of the load re-plan's last stage, banded 509 and 4.7e8 (docs/formulation.md, "Speed
+        # (session 26)").
+        Hpat[np.arange(NDOF), :, np.arange(NDOF), :] |= (self.track_H != 0.0) | np.eye(n, dtype=bool)[None]
         Hfull = np.zeros((self.nx, self.nx), dtype=bool)
         Hfull[:nP, :nP] = Hpat.reshape(nP, nP)
         sym_H = None
@@ -447,7 +453,7 @@ class StrideNLP:
             gr.hsource = np.broadcast_to(np.arange(gr.N * len(ha)).reshape(gr.N, len(ha), 1, 1),
                                          (gr.N, len(ha), 4, 4)).reshape(-1)[keep]
         ti, tj, tl = np.meshgrid(np.flatnonzero(self.track_mask), np.arange(n), np.arange(n), indexing="ij")
-        keep = tj <= tl
+        keep = (tj <= tl) & (self.track_H[ti, tj, tl] != 0.0)  # the declared entries (above)
         self._ttarget = lookup[ti[keep] * n + tj[keep], ti[keep] * n + tl[keep]]
         self._tvals = self.track_H[ti[keep], tj[keep], tl[keep]]
         assert np.all(self._ttarget >= 0)
