@@ -3,17 +3,23 @@
     .venv/bin/python bench/solve_profile.py [--max-time-s 600] [--keep-journal PATH]
 
 One staged solve of the thesis stride (bench/solve_stride.py's problem) with IPOPT's journal written to a file at
-print level 7 and its timing statistics on. Per stage (one IPOPT run each): the KKT system's size, the iterations,
+print level 7 and its timing statistics on, and MUMPS's own statistics (``mumps_print_level`` 2, which MUMPS writes to
+the process's standard output: redirected to a file meanwhile). Per stage (one IPOPT run each): the KKT system's size, the iterations,
 MUMPS's numerical factorisations (more than one an iteration where IPOPT corrected the inertia: it factorises
 first without a perturbation, then with growing ones), the iterations whose accepted Hessian perturbation was
 not zero and its median, the largest count of surplus negative eigenvalues MUMPS reported, and IPOPT's wall time
 split into the search directions (the factorisations and solves), the Hessian and the other evaluations. The
 file output costs little at this level, but it is not the benched solve: bench/solve_stride.py times that.
+MUMPS's columns: the median operations of a factorisation's elimination, its largest front (the size of the
+densest block it eliminates), its own time for a factorisation (what IPOPT's search-direction time adds to it is
+IPOPT's assembly and back-solves) and its one analysis (the ordering) per IPOPT run.
 """
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
+import os
 import re
 import statistics
 import sys
@@ -21,6 +27,9 @@ import tempfile
 import time
 from pathlib import Path
 
+# MUMPS writes through the Fortran runtime, which buffers a redirected standard output unless told before it loads
+# (with the IPOPT plugin): unbuffered, its lines reach the file while the solve runs (_stdout_to)
+os.environ.setdefault("GFORTRAN_UNBUFFERED_PRECONNECTED", "y")
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from solve_stride import _machine_probe, thesis_problem  # noqa: E402  (the bench scripts are not a package)
 
@@ -43,6 +52,10 @@ class RunProfile:
     surplus_negative: int = 0  # the most negative eigenvalues MUMPS found beyond the rows' count
     factor_doubles: int = 0
     wall_s: dict[str, float] = dataclasses.field(default_factory=dict)
+
+
+def _median(values: list[float]) -> float:
+    return statistics.median(values) if values else float("nan")
 
 
 def _count(text: str, label: str) -> int:
@@ -72,6 +85,48 @@ def parse_journal(text: str) -> list[RunProfile]:
     return runs
 
 
+@dataclasses.dataclass
+class MumpsProfile:
+    """What MUMPS printed for one IPOPT run (one analysis, then its factorisations; parse_mumps)."""
+
+    analysis_s: float = 0.0
+    operations: list[float] = dataclasses.field(default_factory=list)  # per factorisation, its elimination's
+    largest_front: int = 0
+    factorisation_s: list[float] = dataclasses.field(default_factory=list)  # MUMPS's factorisation driver's
+
+
+def _floats(pattern: str, text: str) -> list[float]:
+    return [float(v.replace("D", "e")) for v in re.findall(pattern, text)]
+
+
+def parse_mumps(text: str) -> list[MumpsProfile]:
+    """MUMPS's output at its print level 2, per IPOPT run in order (each run analyses its matrix once, first)."""
+    runs = []
+    for part in text.split("Elapsed time in analysis driver")[1:]:
+        analysis = _floats(r"^\s*=\s*(\S+)", part)
+        fronts = [int(v) for v in re.findall(r"INFOG \(11\) Maximum front size\s*=\s*(\d+)", part)]
+        runs.append(MumpsProfile(analysis[0] if analysis else 0.0,
+                                 _floats(r"\(3\) Operations in node elimination\s*=\s*(\S+)", part),
+                                 max(fronts, default=0),
+                                 _floats(r"Elapsed time in factorization driver\s*=\s*(\S+)", part)))
+    return runs
+
+
+@contextlib.contextmanager
+def _stdout_to(path: Path):
+    """The process's standard output (file descriptor 1, where MUMPS writes) into ``path`` meanwhile."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    with open(path, "w") as f:
+        os.dup2(f.fileno(), 1)
+        try:
+            yield
+        finally:
+            sys.stdout.flush()
+            os.dup2(saved, 1)
+            os.close(saved)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--max-time-s", type=float, default=600.0)
@@ -84,17 +139,25 @@ def main() -> None:
     journal = args.keep_journal or Path(tempfile.mkdtemp()) / "ipopt_journal.txt"
     journal.unlink(missing_ok=True)
     ipopt = dict(problem.settings.ipopt)
-    ipopt.update(output_file=str(journal), file_print_level=7, file_append="yes", print_timing_statistics="yes")
+    ipopt.update(output_file=str(journal), file_print_level=7, file_append="yes", print_timing_statistics="yes",
+                 mumps_print_level=2)
     problem = dataclasses.replace(problem, settings=dataclasses.replace(problem.settings, ipopt=tuple(ipopt.items())))
+    mumps_log = journal.with_name("mumps.txt")
     t = time.perf_counter()
-    sol = solve_stride(problem, max_wall_time_s=args.max_time_s)
+    with _stdout_to(mumps_log):
+        sol = solve_stride(problem, max_wall_time_s=args.max_time_s)
     wall = time.perf_counter() - t
     runs = parse_journal(journal.read_text())
+    mumps = parse_mumps(mumps_log.read_text())
+    if len(mumps) != len(runs):
+        print(f"MUMPS analysed {len(mumps)} times for {len(runs)} IPOPT runs: its columns left out")
+        mumps = [MumpsProfile() for _ in runs]
     stages = sol.summary.stages
     if len(runs) != len(stages):
         print(f"the journal holds {len(runs)} IPOPT runs for {len(stages)} stages: unlabelled")
     print(f"{'stage':<56} {'KKT rows':>9} {'it':>4} {'fact':>5} {'/it':>5} {'perturbed':>9} {'med dx':>8} "
-          f"{'surplus':>7} {'MB':>5} {'IPOPT s':>8} {'search':>7} {'ms/fact':>7} {'Hessian':>7} {'eval':>6}")
+          f"{'surplus':>7} {'MB':>5} {'IPOPT s':>8} {'search':>7} {'ms/fact':>7} {'Hessian':>7} {'eval':>6} "
+          f"{'Mflop':>6} {'front':>5} {'MUMPS ms':>8} {'analysis':>8}")
     tot = {"it": 0, "fact": 0, "overall": 0.0, "search": 0.0, "hessian": 0.0}
     for k, r in enumerate(runs):
         name = stages[k].name if len(runs) == len(stages) else f"run {k + 1}"
@@ -104,7 +167,9 @@ def main() -> None:
         print(f"{name[:56]:<56} {r.variables + r.equalities + r.inequalities:9d} {r.iterations:4d} "
               f"{r.factorisations:5d} {r.factorisations / max(r.iterations, 1):5.2f} {len(r.perturbed):9d} {med:>8} "
               f"{r.surplus_negative:7d} {8 * r.factor_doubles / 1e6:5.1f} {w.get('overall', 0):8.1f} "
-              f"{w.get('search', 0):7.1f} {per_fact:7.0f} {w.get('hessian', 0):7.1f} {w.get('evaluations', 0):6.1f}")
+              f"{w.get('search', 0):7.1f} {per_fact:7.0f} {w.get('hessian', 0):7.1f} {w.get('evaluations', 0):6.1f} "
+              f"{_median(mumps[k].operations) / 1e6:6.0f} {mumps[k].largest_front:5d} "
+              f"{1e3 * _median(mumps[k].factorisation_s):8.0f} {mumps[k].analysis_s:8.2f}")
         tot["it"] += r.iterations
         tot["fact"] += r.factorisations
         for key in ("overall", "search", "hessian"):
@@ -114,8 +179,10 @@ def main() -> None:
           f"{tot['hessian']:.1f} s; the solve {wall:.1f} s (set-up included), success {sol.summary.success}")
     print("columns: fact = MUMPS numerical factorisations; perturbed = iterations whose accepted Hessian "
           "perturbation delta_x > 0 (med dx its median); surplus = the most negative eigenvalues beyond the rows' "
-          "count in a rejected factorisation; MB = the factors' doubles; seconds are IPOPT's wall timers")
-    print(f"journal: {journal}")
+          "count in a rejected factorisation; MB = the factors' doubles; seconds are IPOPT's wall timers; Mflop, front, "
+          "MUMPS ms: MUMPS's median operations and its own time per factorisation, its largest front; analysis: its "
+          "ordering's seconds")
+    print(f"journal: {journal}, MUMPS's output: {mumps_log}")
     print(_machine_probe())
 
 
