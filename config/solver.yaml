@@ -323,10 +323,11 @@ ipopt:
   # No maximum-weight matching before the ordering (MUMPS ICNTL(6), default 7 = automatic): on the final stage's KKT
   # system (13.7k rows, 1.36M nonzeros) the search direction took 1.2 s per iteration with it, 0.3-0.5 s without.
   mumps_permuting_scaling: 0
-  # No scaling inside MUMPS (ICNTL(8); default 77, automatic): IPOPT's own scaling and our rows' normalisation remain.
+  # No scaling inside MUMPS (ICNTL(8); default 77, automatic): IPOPT's scaling of the NLP (gradient-based) and our
+  # rows' normalisation remain.
   # MUMPS computed its scaling anew at every factorisation, 13 ms of the load re-plan's ~90 ms (its statistics at
-  # mumps_print_level 2); without it the straight stride took 47.0 s against 54.3 s (229 and 223 iterations, the
-  # same solution to 1e-7; session 26, docs/formulation.md "Speed (session 26)"). Session 14 had measured 72.5 s
+  # mumps_print_level 2); without it the straight stride took 47.0 s against 54.3 s (229 and 223 iterations, tracking
+  # / effort 1.5015 / 0.5413 either way; session 26, docs/formulation.md "Speed (session 26)"). Session 14 had 72.5 s
   # against 78.0 s but kept the scaling: the one-step formulation then took another path, which test_step.py rejected
   # (a 0.40 rad change in one sample at the junction; session 16 found such a change to be a fast, continuous wrist).
   mumps_scaling: 0
