@@ -3,13 +3,14 @@
     .venv/bin/python bench/solve_profile.py [--max-time-s 600] [--keep-journal PATH]
 
 One staged solve of the thesis stride (bench/solve_stride.py's problem) with IPOPT's journal written to a file at
-print level 7 and its timing statistics on, and MUMPS's own statistics (``mumps_print_level`` 2, which MUMPS writes to
-the process's standard output: redirected to a file meanwhile). Per stage (one IPOPT run each): the KKT system's size, the iterations,
-MUMPS's numerical factorisations (more than one an iteration where IPOPT corrected the inertia: it factorises
-first without a perturbation, then with growing ones), the iterations whose accepted Hessian perturbation was
-not zero and its median, the largest count of surplus negative eigenvalues MUMPS reported, and IPOPT's wall time
-split into the search directions (the factorisations and solves), the Hessian and the other evaluations. The
-file output costs little at this level, but it is not the benched solve: bench/solve_stride.py times that.
+print level 7 and its timing statistics on, and MUMPS's own statistics (``mumps_print_level`` 2, which MUMPS writes
+to the process's standard output: redirected to a file meanwhile). Per stage (one IPOPT run each): the KKT system's
+size, the iterations, MUMPS's numerical factorisations (more than one an iteration where IPOPT corrected the
+inertia: it factorises first without a perturbation, then with growing ones), the iterations whose accepted Hessian
+perturbation was not zero and its median, the largest count of surplus negative eigenvalues MUMPS reported, and
+IPOPT's wall time split into the search directions (the factorisations and solves), the Hessian and the other
+evaluations. The file output costs little at this level, but it is not the benched solve: bench/solve_stride.py
+times that.
 MUMPS's columns: the median operations of a factorisation's elimination, its largest front (the size of the
 densest block it eliminates), its own time for a factorisation (what IPOPT's search-direction time adds to it is
 IPOPT's assembly and back-solves) and its one analysis (the ordering) per IPOPT run.
@@ -179,9 +180,9 @@ def main() -> None:
           f"{tot['hessian']:.1f} s; the solve {wall:.1f} s (set-up included), success {sol.summary.success}")
     print("columns: fact = MUMPS numerical factorisations; perturbed = iterations whose accepted Hessian "
           "perturbation delta_x > 0 (med dx its median); surplus = the most negative eigenvalues beyond the rows' "
-          "count in a rejected factorisation; MB = the factors' doubles; seconds are IPOPT's wall timers; Mflop, front, "
-          "MUMPS ms: MUMPS's median operations and its own time per factorisation, its largest front; analysis: its "
-          "ordering's seconds")
+          "count in a rejected factorisation; MB = the factors' doubles; seconds are IPOPT's wall timers; Mflop, "
+          "front, MUMPS ms: MUMPS's median operations and its own time per factorisation, its largest front; "
+          "analysis: its ordering's seconds")
     print(f"journal: {journal}, MUMPS's output: {mumps_log}")
     print(_machine_probe())
 
