@@ -201,7 +201,15 @@ stages:
   - {name: kinematic, tracking: 1.0, effort: 0.0, constraints: "contact_height,contact_velocity,contact_position,contact_roll"}
   - {name: ground, tracking: 0.5, effort: 0.5,
      constraints: "contact_height,contact_velocity,contact_position,contact_roll,unilateral,friction,zmp,flight_wrench"}
-  - {name: tracking+effort, tracking: 0.5, effort: 0.5, constraints: all, nodes: 51}
+  # perturbed_first_try: IPOPT's first factorisation of each iteration carries its last Hessian perturbation
+  # (decreased by perturb_dec_fact) instead of none (solver/ipopt.py _with_free_variable). This stage needs one in
+  # most iterations (56 of 74), so half its factorisations had been the unperturbed first try: with it the straight
+  # stride's last stage 157 + 40 -> 115 + 19 factorisations (73 + 9 iterations against 74 + 19; bench/solve_profile.py),
+  # the stride 44.9 -> 38.0 s (bench/solve_stride.py, 3 runs each alternated; session 27). Not the first stages: the kinematic one's factorisations fell
+  # 146 -> 96 but the ground stage then took 81 iterations from its solution instead of 64 + 4; with it in the
+  # ground stage (which needs none in a third of its iterations, where its steps are then undamped Newton steps)
+  # that stage took 139 iterations (docs/formulation.md, "Speed (session 27)").
+  - {name: tracking+effort, tracking: 0.5, effort: 0.5, constraints: all, nodes: 51, perturbed_first_try: true}
 
 # The one-step formulation (thesis ch. 3; formulation/step.py, docs/formulation.md "The one-step formulation"):
 # the left step is solved first, then the right step joined to it. The control points and nodes of a step

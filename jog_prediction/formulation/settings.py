@@ -20,6 +20,9 @@ class StageSettings:
     torque_limit_scale: float = 1.0
     nodes: int | None = None  # this stage's time nodes (None: the formulation's); same control points
     symmetry: float = 0.0  # w3 of the left step's position symmetry f3 (eq. 3.5); 0 elsewhere
+    # IPOPT's first factorisation of each iteration carries a Hessian perturbation (its last one, decreased)
+    # instead of none (solver/ipopt.py, _with_free_variable; config/solver.yaml says where and why)
+    perturbed_first_try: bool = False
 
 
 @dataclass(frozen=True)
@@ -137,7 +140,7 @@ class FormulationSettings:
             out = tuple(StageSettings(str(s["name"]), float(s["tracking"]), float(s["effort"]),
                                       str(s.get("constraints", "all")), float(s.get("torque_limit_scale", 1.0)),
                                       int(s["nodes"]) if s.get("nodes") is not None else None,
-                                      float(s.get("symmetry", 0.0)))
+                                      float(s.get("symmetry", 0.0)), _flag(s, "perturbed_first_try"))
                         for s in entries or [])
             for st in out:
                 if not st.torque_limit_scale >= 1.0:
@@ -300,3 +303,11 @@ class FormulationSettings:
 def _hashable(mapping: dict[str, Any]) -> dict[str, Any]:
     """YAML lists as tuples (settings are frozen and hashed: the node functions are kept per settings)."""
     return {k: tuple(v) if isinstance(v, list) else v for k, v in mapping.items()}
+
+
+def _flag(stage: Mapping[str, Any], key: str) -> bool:
+    """A stage entry's boolean ``key`` (false when absent); anything but a YAML boolean is an error."""
+    value = stage.get(key, False)
+    if not isinstance(value, bool):
+        raise ValueError(f"config/solver.yaml: stage {stage.get('name')}: {key} must be true or false, got {value!r}")
+    return value

@@ -102,10 +102,10 @@ class _Instance:
     # how to build each IPOPT solver ("cold"; "warm": the warm-start options; "near": those with
     # cached_start_mu_init, for a cached start near feasibility), built on first use: a stage runs one or two of
     # them, and each took ~0.13 s to build (a cached start's set-up: 2.4 s, of which 0.40 s for the three)
-    builders: dict[str, Callable[[], ca.Function]]
-    built: dict[str, ca.Function] = dataclasses.field(default_factory=dict)
+    builders: dict[str, Callable[[], ca.Function | _FreeVariableSolver]]
+    built: dict[str, ca.Function | _FreeVariableSolver] = dataclasses.field(default_factory=dict)
 
-    def solver(self, kind: str) -> ca.Function:
+    def solver(self, kind: str) -> ca.Function | _FreeVariableSolver:
         if kind not in self.built:
             self.built[kind] = self.builders[kind]()
         return self.built[kind]
@@ -168,21 +168,75 @@ def _keep_nlp(nlp: StrideNLP) -> None:
             _KEPT_NLP[:] = [(key, nlp)]
 
 
+class _FreeVariableSolver:
+    """An IPOPT solver of an NLP with one more variable than ``nx``, last, that no function depends on
+    (_with_free_variable): called and answering as the NLP's own solver (the variable 0, free, and left out)."""
+
+    def __init__(self, solver: ca.Function, nx: int):
+        self._solver, self._nx = solver, nx
+
+    def __call__(self, **args):
+        args = dict(args)
+        for key, value in (("x0", 0.0), ("lbx", -np.inf), ("ubx", np.inf), ("lam_x0", 0.0)):
+            if key in args:
+                args[key] = np.append(np.asarray(args[key], dtype=float).ravel(), value)
+        sol = dict(self._solver(**args))
+        sol["x"], sol["lam_x"] = sol["x"][:self._nx], sol["lam_x"][:self._nx]
+        return sol
+
+    def stats(self) -> dict:
+        return self._solver.stats()
+
+
+def _with_free_variable(nlp: StrideNLP, X, w, f, g, functions):
+    """x, f, g and the derivative functions of ``nlp`` with one free variable appended that nothing depends on.
+
+    Why: IPOPT corrects a wrong inertia of the KKT matrix by a multiple of the identity on the Hessian, and where
+    it has classified the Hessian as not degenerate it first factorises each iteration's matrix without one, then
+    with its last perturbation decreased, then increased until the inertia is right (IpPDPerturbationHandler). In
+    the straight stride's last stage most iterations needed one, so half of its factorisations were the first,
+    wasted try (docs/formulation.md, "Speed (session 25)"). The free variable makes the unperturbed matrix exactly
+    singular (an empty row and column): IPOPT's degeneracy test then finds, after three iterations, a Hessian that
+    only a perturbation makes regular, and from then on starts each iteration from its last perturbation times
+    perturb_dec_fact (1/3). The variable's step is 0 (its right-hand side is exactly 0), so the iterates are the
+    NLP's. Every derivative output keeps its nonzeros; the gradient has to be dense (a structural zero there was
+    read as whatever its buffer held: the variable drifted and IPOPT's dual infeasibility with it)."""
+    nx, ng = X.shape[0], g.shape[0]
+    grad_f, jac_g, hess_lag = functions
+    Xe = ca.MX.sym("x", nx + 1)
+    x = Xe[:nx]
+    fe, ge = ca.Function("fg", [X, w], [f, g])(x, w)
+    p, lam_f, lam_g = ca.MX.sym("p", w.shape[0]), ca.MX.sym("lam_f"), ca.MX.sym("lam_g", ng)
+    f_val, grad = grad_f(x, p)
+    g_val, jac = jac_g(x, p)
+    hess = hess_lag(x, p, lam_f, lam_g)
+    return Xe, fe, ge, (
+        ca.Function("nlp_grad_f_free", [Xe, p], [f_val, ca.densify(ca.vertcat(grad, ca.MX(1, 1)))], ["x", "p"],
+                    ["f", "grad_f_x"]),
+        ca.Function("nlp_jac_g_free", [Xe, p], [g_val, ca.horzcat(jac, ca.MX(ng, 1))], ["x", "p"], ["g", "jac_g_x"]),
+        ca.Function("nlp_hess_l_free", [Xe, p, lam_f, lam_g], [ca.diagcat(hess, ca.MX(1, 1))],
+                    ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]))
+
+
 def _instance(problem: StrideProblem, budget: float, report, rows: np.ndarray | None = None,
-              near_mu_init: float = 0.0) -> _Instance:
+              near_mu_init: float = 0.0, perturbed_first_try: bool = False) -> _Instance:
     nlp = _kept_nlp(problem, rows) or StrideNLP(problem, rows=rows)
     X, w, f, g = nlp.expressions()
     lbg, ubg = nlp.bounds()
     opts = {f"ipopt.{k}": v for k, v in problem.settings.ipopt}
+    functions = nlp.casadi_functions()
+    if perturbed_first_try:
+        X, f, g, functions = _with_free_variable(nlp, X, w, f, g, functions)
     cb = _IterationCallback(X.shape[0], g.shape[0], 3, lbg, ubg, report)
-    grad_f, jac_g, hess_lag = nlp.casadi_functions()
+    grad_f, jac_g, hess_lag = functions
     opts.update({"iteration_callback": cb, "print_time": False, "ipopt.sb": "yes", "ipopt.max_wall_time": budget,
                  "grad_f": grad_f, "jac_g": jac_g, "hess_lag": hess_lag,
                  "calc_lam_p": False, "calc_lam_x": False})
     name = f"stride_{len(problem.node_times)}"
 
     def solver(suffix: str, extra: dict) -> ca.Function:
-        return ca.nlpsol(name + suffix, "ipopt", {"x": X, "p": w, "f": f, "g": g}, {**opts, **extra})
+        built = ca.nlpsol(name + suffix, "ipopt", {"x": X, "p": w, "f": f, "g": g}, {**opts, **extra})
+        return _FreeVariableSolver(built, nlp.nx) if perturbed_first_try else built
 
     # Later stages start from the previous stage's primal-dual solution. IPOPT's default start pushes every
     # variable away from its bounds (control points sit on joint limits), which broke the velocity
@@ -341,13 +395,14 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
                 variant = _for_cached_start(variant)
             variants[n, cached] = variant
         rows = StrideNLP.bounded_rows(variants[n, cached], st.constraints, st.torque_limit_scale)
-        key = (n, cached, rows.tobytes())
+        key = (n, cached, rows.tobytes(), st.perturbed_first_try)
         if not held or held[0] != key:  # the caller holds no other instance when it asks
             if held:
                 held.clear()
                 gc.collect()  # anything of the old one's in a reference cycle
             held[:] = [key, _instance(variants[n, cached], budget, report, rows,
-                                      problem.settings.cached_start_mu_init if cached else 0.0)]
+                                      problem.settings.cached_start_mu_init if cached else 0.0,
+                                      st.perturbed_first_try)]
         return held[1]
 
     if not problem.settings.stages:
