@@ -241,10 +241,14 @@ class _Group:
         self.span_order = np.argsort(first, kind="stable")
         self.span_first, self.span_starts = np.unique(first[self.span_order], return_index=True)
         self.span_nodes = np.split(self.span_order, self.span_starts[1:])  # the node indices of each span
-        # per span, its nodes' basis values as the (node, derivative) x control point matrix of hess_lag's product
-        self.span_basis = [np.ascontiguousarray(B[:, ks][:, :, first[ks[0]]:first[ks[0]] + 4].transpose(1, 0, 2)
-                                                .reshape(3 * ks.size, 4)) for ks in self.span_nodes]
         self.Bsup = np.stack([B[:, k, first[k]:first[k] + 4] for k in range(N)], axis=1)  # (3, N, 4)
+        # per span, hess_lag's map from its nodes' Hessians (node, derivative d, derivative e) to the span's block
+        # (control point j, control point l): K[(j, l), (k, d, e)] = B[d, k, j] B[e, k, l]; and the span's nodes
+        # as a slice where they are consecutive (the node Hessians are then read in place)
+        self.span_kron = [np.ascontiguousarray(np.einsum("dkj,ekl->jlkde", self.Bsup[:, ks], self.Bsup[:, ks])
+                                               .reshape(16, 9 * ks.size)) for ks in self.span_nodes]
+        self.span_index = [slice(int(ks[0]), int(ks[-1]) + 1) if np.array_equal(ks, np.arange(ks[0], ks[-1] + 1))
+                           else ks for ks in self.span_nodes]
 
         self.nw = nw = group.n_lift
         self.col_offset = col_offset
@@ -253,6 +257,18 @@ class _Group:
         self.numeric_effort, self.n_tau, self.jt_flat = built.numeric_effort, built.n_tau, built.jt_flat
         self.gauss_newton_effort = bool(gauss_newton_effort)
         self.hess_dense, self.hess_flat, self.nw_curved = built.hess_dense, built.hess_flat, built.nw_curved
+        if self.hess_dense:
+            # Where hess_lag puts each nonzero of a dense node Hessian (rows and columns: z = (q, q', q'') = d * 55 + i,
+            # then the curved lifted entries): a (z, z) entry into the node's (d, e, i, b) array, which the span
+            # contraction reads as 9 rows of (i, b) per node; an entry in a lifted column into the node's (row,
+            # lifted column) array. The matrix is symmetric and given whole: the (lifted, z) entries are the same.
+            m = NZ + self.nw_curved
+            hr, hc = self.hess_flat % m, self.hess_flat // m
+            zz = (hr < NZ) & (hc < NZ)
+            self.hz_src = np.flatnonzero(zz)
+            self.hz_flat = (((hr[zz] // NDOF) * 3 + hc[zz] // NDOF) * NDOF + hr[zz] % NDOF) * NDOF + hc[zz] % NDOF
+            self.hw_src = np.flatnonzero(hc >= NZ)
+            self.hw_flat = hr[hc >= NZ] * self.nw_curved + (hc[hc >= NZ] - NZ)
         self.jac_sp_node, self.hess_sp_node = built.jac_sp_node, built.hess_sp_node
         self.node_functions = built.functions
         self.f_val, self.f_jac, self.f_hess = (f.map(N, "thread", threads) for f in self.node_functions)
@@ -655,34 +671,41 @@ class StrideNLP:
             (H,) = self._call(gr.f_hess, *gr.inputs(self.node_states(x, gr), x), lam.reshape(gr.N, gr.R).T,
                               curvature)
             if gr.hess_dense:
-                m = NZ + gr.nw_curved
-                Hn = np.zeros((gr.N, m * m))
-                Hn[:, gr.hess_flat] = H.reshape(gr.N, -1)
-                Hn = Hn.reshape(gr.N, m, m)  # column-major per node, symmetric
-                if gr.numeric_effort and np.any(sig):  # 2 sig J'J, either effort Hessian
+                N, nwc = gr.N, gr.nw_curved
+                m = NZ + nwc
+                # the node Hessians as (node, d, e, i, b): the (q, q', q'') derivative pair (d, e) and the DOF pair
+                # (i, b); the lifted columns as (node, row, lifted column)
+                Hk = H.reshape(N, -1)
+                if gr.numeric_effort and np.any(sig):  # 2 sig J'J, either effort Hessian, made in that layout
                     jt = self._node_derivatives(gr, x)[4]
-                    JtT = np.zeros((gr.N, m * gr.n_tau))
-                    JtT[:, gr.jt_flat] = jt.reshape(gr.N, -1)
-                    JtT = JtT.reshape(gr.N, m, gr.n_tau)
-                    Hn += np.matmul(JtT * (2.0 * sig)[:, None, None], JtT.transpose(0, 2, 1))
-                # sum over a span's nodes k of M_k' H_k M_k, two matrix products per span (the nodes of a span
-                # share their 4 control points): T[k, j, (i, e, b)] = sum_d B[d, k, j] H[k, d, i, e, b], then
-                # sum over (k, e) of T[k, j, i, e, b] B[e, k, l]. An einsum per node, then reduceat, took ~3x as long.
-                Hd = Hn[:, :NZ, :NZ].reshape(gr.N, 3, NZ * NZ // 3)
+                    JtT = np.zeros((N, m * gr.n_tau))
+                    JtT[:, gr.jt_flat] = jt.reshape(N, -1)
+                    JtT = JtT.reshape(N, m, gr.n_tau)
+                    Js = JtT * (2.0 * sig)[:, None, None]
+                    Jz = JtT[:, :NZ].reshape(N, 3, NDOF, gr.n_tau)
+                    Hz = np.matmul(Js[:, :NZ].reshape(N, 3, 1, NDOF, gr.n_tau), Jz[:, None].transpose(0, 1, 2, 4, 3))
+                    Hz = Hz.reshape(N, -1)
+                    Hw = np.matmul(Js, JtT[:, NZ:].transpose(0, 2, 1)).reshape(N, m * nwc)
+                else:
+                    Hz, Hw = np.zeros((N, 9 * NDOF * NDOF)), np.zeros((N, m * nwc))
+                Hz[:, gr.hz_flat] += Hk[:, gr.hz_src]
+                Hw[:, gr.hw_flat] += Hk[:, gr.hw_src]
+                # sum over a span's nodes k of M_k' H_k M_k, one matrix product per span (the nodes of a span share
+                # their 4 control points): blk[(j, l), (i, b)] = sum over (k, d, e) of B[d, k, j] B[e, k, l]
+                # H[k, d, e, i, b]. Two products and a transposed copy of the node Hessians per span took ~20 of
+                # hess_lag's ~65 ms on the last stage's grid, this ~5 (session 27).
                 if Hx is None:
                     Hx = np.zeros((NDOF, self.n, NDOF, self.n))
-                for f0, ks, Bs in zip(gr.span_first, gr.span_nodes, gr.span_basis):
-                    ns = ks.size
-                    T = np.matmul(Bs.reshape(ns, 3, 4).transpose(0, 2, 1), Hd[ks])  # (ns, 4 j, 55 i * 3 e * 55 b)
-                    T = T.reshape(ns, 4, NDOF, 3, NDOF).transpose(1, 2, 4, 0, 3).reshape(4 * NDOF * NDOF, 3 * ns)
-                    blk = (T @ Bs).reshape(4, NDOF, NDOF, 4)  # (j, i, b, l)
-                    Hx[:, f0:f0 + 4, :, f0:f0 + 4] += blk.transpose(1, 0, 2, 3)
-                if gr.nw_curved:
-                    Hzw = Hn[:, :NZ, NZ:].reshape(gr.N, 3, NDOF, gr.nw_curved)
-                    zw = np.einsum("kdiw,dkj->kijw", Hzw, gr.Bsup, optimize=True)  # (N, 55, 4, nw)
+                for f0, ks, K in zip(gr.span_first, gr.span_index, gr.span_kron):
+                    blk = K @ Hz[ks].reshape(-1, NDOF * NDOF)  # (16 (j, l), 55 i * 55 b)
+                    Hx[:, f0:f0 + 4, :, f0:f0 + 4] += blk.reshape(4, 4, NDOF, NDOF).transpose(2, 0, 3, 1)
+                if nwc:
+                    Hw = Hw.reshape(N, m, nwc)
+                    zw = np.einsum("kdiw,dkj->kijw", Hw[:, :NZ].reshape(N, 3, NDOF, nwc), gr.Bsup,
+                                   optimize=True)  # (N, 55, 4, nw)
                     nz += np.bincount(gr.zw_target.reshape(-1), weights=zw.reshape(-1), minlength=nz.size)
                     a, b = gr.ww_ab
-                    nz[gr.ww_target.reshape(-1)] += Hn[:, NZ:, NZ:][:, a, b].reshape(-1)
+                    nz[gr.ww_target.reshape(-1)] += Hw[:, NZ:][:, a, b].reshape(-1)
             else:
                 nz += np.bincount(gr.htarget, weights=H[gr.hsource] * gr.hweight, minlength=nz.size)
         if Hx is not None:
