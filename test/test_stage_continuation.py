@@ -72,6 +72,29 @@ def test_a_gauss_newton_stage_that_stalls_goes_on_with_the_exact_hessian_from_it
         ("ground", 4, "Maximum_Iterations_Exceeded")]
 
 
+def test_the_exact_continuation_runs_on_its_stages_nlp_with_the_exact_effort_hessian(monkeypatch):
+    from jog_prediction.solver import ipopt as ipopt_module
+
+    made = []
+
+    class CountedNLP(ipopt_module.StrideNLP):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            made.append(self)
+
+    monkeypatch.setattr(ipopt_module, "StrideNLP", CountedNLP)
+    monkeypatch.setattr(ipopt_module, "_KEPT_NLP", [])  # no NLP of an earlier solve to start with
+    seen = set()
+
+    def progress(p):  # which effort Hessian each stage's NLP assembles while it runs
+        seen.add((p.stage, tuple(gr.gauss_newton_effort for gr in made[-1].groups if gr.numeric_effort)))
+
+    sol = solve_stride(_problem("gauss_newton", max_iter=3, cached_max_iter=2), progress)
+    assert [s.name for s in sol.summary.stages] == ["ground", "ground" + EXACT_CONTINUATION]
+    assert len(made) == 1  # built once: the continuation has the stage's grid and rows
+    assert seen == {("ground", (True,)), ("ground" + EXACT_CONTINUATION, (False,))}
+
+
 def test_the_stall_test_wants_a_flat_objective_and_rows_that_hold_over_the_whole_window():
     settings = dataclasses.replace(FormulationSettings.load(), gauss_newton_stall_window=3,
                                    gauss_newton_stall_objective_change=1e-3, gauss_newton_stall_violation=1e-2)

@@ -143,7 +143,10 @@ def _nlp_key(problem: StrideProblem, rows: np.ndarray | None) -> tuple | None:
     loads)."""
     if problem.boundary is not None:
         return None
-    return (structure_key(problem), node_compile_flags(problem),
+    # how IPOPT runs is not the NLP's: its options, and the effort Hessian, which rebind sets (a stage's exact
+    # continuation and a cached start serve the Gauss-Newton stage's NLP)
+    how = dataclasses.replace(problem.settings, effort_hessian="", ipopt=())
+    return (structure_key(dataclasses.replace(problem, settings=how)), node_compile_flags(problem),
             tuple((id(g.function), g.times.tobytes()) for g in problem.groups),
             None if rows is None else np.asarray(rows, dtype=np.int64).tobytes())
 
@@ -398,6 +401,9 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
         key = (n, cached, rows.tobytes(), st.perturbed_first_try)
         if not held or held[0] != key:  # the caller holds no other instance when it asks
             if held:
+                # its NLP serves the next instance if that has the same grid and rows (an exact continuation:
+                # building it again took 0.45-0.61 s of the stride's set-up); _instance drops it otherwise
+                _keep_nlp(held[1].nlp)
                 held.clear()
                 gc.collect()  # anything of the old one's in a reference cycle
             held[:] = [key, _instance(variants[n, cached], budget, report, rows,

@@ -484,7 +484,7 @@ class StrideNLP:
     def rebind(self, problem: StrideProblem) -> None:
         """Serve ``problem`` from now on: one that differs from this NLP's only in its loads or its subject's body
         mass and strength, which the node functions take as parameters (the same functions, time grids, rows,
-        objective and bounds), so the index
+        objective and bounds), or in how IPOPT runs (its options, the effort Hessian), so the index
         maps and patterns built above hold for it. ~0.8 s of a load re-plan's set-up (solver/ipopt.py)."""
         old = self.problem
         if (len(problem.groups) != len(old.groups) or problem.boundary is not None or old.boundary is not None
@@ -494,6 +494,7 @@ class StrideNLP:
         self.problem = problem
         for gr, grp in zip(self.groups, problem.groups):
             gr.group, gr.params = grp, grp.params
+            gr.gauss_newton_effort = problem.settings.effort_hessian == "gauss_newton"
         self._derivative_cache.clear()
 
     # ---- helpers --------------------------------------------------------------------------------------
