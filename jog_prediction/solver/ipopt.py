@@ -23,6 +23,7 @@ from ..dynamics.codegen import compile_seconds
 from .blas_threads import single_blas_thread
 from .grid_transfer import carry_to_grid
 from .heap import retained_heap
+from .mumps_blas import use_fast_blas
 from .nlp import StrideNLP, node_compile_flags
 from .solution_cache import WarmStart, structure_key
 
@@ -324,6 +325,7 @@ def load_ipopt_plugin() -> None:
     about a second load)."""
     global _ipopt_loaded
     if not _ipopt_loaded:
+        use_fast_blas()  # before the plugin brings CasADi's own OpenBLAS
         ca.load_nlpsol("ipopt")
         _ipopt_loaded = True
 
