@@ -1,5 +1,5 @@
-"""One BLAS thread while IPOPT runs (the OpenBLAS copies this process has loaded: CasADi's, under MUMPS, and
-numpy's); elsewhere, or without OpenBLAS, a no-op.
+"""One BLAS thread while IPOPT runs (the OpenBLAS copies this process has loaded: MUMPS's, scipy-openblas32 or
+CasADi's (solver/mumps_blas.py), and numpy's); elsewhere, or without OpenBLAS, a no-op.
 
 The solve already keeps both cores busy: CasADi evaluates the node functions on two threads. OpenBLAS's own
 threads, on MUMPS's small dense fronts and after numpy's batched products, spun against them: with one BLAS

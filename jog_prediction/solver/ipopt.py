@@ -238,7 +238,7 @@ def _instance(problem: StrideProblem, budget: float, report, rows: np.ndarray | 
                  "calc_lam_p": False, "calc_lam_x": False})
     name = f"stride_{len(problem.node_times)}"
 
-    def solver(suffix: str, extra: dict) -> ca.Function:
+    def solver(suffix: str, extra: dict) -> ca.Function | _FreeVariableSolver:
         built = ca.nlpsol(name + suffix, "ipopt", {"x": X, "p": w, "f": f, "g": g}, {**opts, **extra})
         return _FreeVariableSolver(built, nlp.nx) if perturbed_first_try else built
 
@@ -321,8 +321,8 @@ _ipopt_loaded = False
 
 
 def load_ipopt_plugin() -> None:
-    """Load IPOPT's plugin, and with it MUMPS's OpenBLAS, so that single_blas_thread finds it (once: CasADi warns
-    about a second load)."""
+    """Load IPOPT's plugin, and with it MUMPS's OpenBLAS (scipy-openblas32 where it can: solver/mumps_blas.py), so
+    that single_blas_thread finds it (once: CasADi warns about a second load)."""
     global _ipopt_loaded
     if not _ipopt_loaded:
         use_fast_blas()  # before the plugin brings CasADi's own OpenBLAS

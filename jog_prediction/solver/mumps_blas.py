@@ -66,13 +66,18 @@ def _build(lib: Path) -> Path:
     source = _source()
     key = hashlib.sha256("\0".join((source, str(lib), cc)).encode()).hexdigest()[:20]
     out = cache_dir() / f"mumps_blas_{key}.so"
-    if not out.exists():
-        src = out.with_suffix(".c")
-        src.write_text(source)
+    if not out.exists():  # each process compiles its own files and renames the result: another may race it
+        src = out.with_name(f"{out.stem}.{os.getpid()}.c")
         tmp = out.with_name(f"{out.name}.{os.getpid()}.tmp")
-        subprocess.run([cc, "-shared", "-fPIC", "-o", str(tmp), str(src), f"-Wl,-soname,{SONAME}", f"-L{lib.parent}",
-                        f"-l:{lib.name}", f"-Wl,-rpath,{lib.parent}"], check=True, capture_output=True, text=True)
-        os.replace(tmp, out)
+        src.write_text(source)
+        try:
+            subprocess.run([cc, "-shared", "-fPIC", "-o", str(tmp), str(src), f"-Wl,-soname,{SONAME}",
+                            f"-L{lib.parent}", f"-l:{lib.name}", f"-Wl,-rpath,{lib.parent}"],
+                           check=True, capture_output=True, text=True)
+            os.replace(tmp, out)
+        finally:
+            src.unlink(missing_ok=True)
+            tmp.unlink(missing_ok=True)
     return out
 
 
