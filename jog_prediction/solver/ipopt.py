@@ -192,8 +192,9 @@ class _FreeVariableSolver:
         return self._solver.stats()
 
 
-def _with_free_variable(nlp: StrideNLP, X, w, f, g, functions):
-    """x, f, g and the derivative functions of ``nlp`` with one free variable appended that nothing depends on.
+def _with_free_variable(X, w, f, g, functions):
+    """x, f, g and the derivative functions (grad_f, jac_g, hess_lag) of an NLP with one free variable appended
+    that nothing depends on.
 
     Why: IPOPT corrects a wrong inertia of the KKT matrix by a multiple of the identity on the Hessian, and where
     it has classified the Hessian as not degenerate it first factorises each iteration's matrix without one, then
@@ -230,7 +231,7 @@ def _instance(problem: StrideProblem, budget: float, report, rows: np.ndarray | 
     opts = {f"ipopt.{k}": v for k, v in problem.settings.ipopt}
     functions = nlp.casadi_functions()
     if perturbed_first_try:
-        X, f, g, functions = _with_free_variable(nlp, X, w, f, g, functions)
+        X, f, g, functions = _with_free_variable(X, w, f, g, functions)
     cb = _IterationCallback(X.shape[0], g.shape[0], 3, lbg, ubg, report)
     grad_f, jac_g, hess_lag = functions
     opts.update({"iteration_callback": cb, "print_time": False, "ipopt.sb": "yes", "ipopt.max_wall_time": budget,

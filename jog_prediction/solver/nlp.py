@@ -694,7 +694,7 @@ class StrideNLP:
                 # sum over a span's nodes k of M_k' H_k M_k, one matrix product per span (the nodes of a span share
                 # their 4 control points): blk[(j, l), (i, b)] = sum over (k, d, e) of B[d, k, j] B[e, k, l]
                 # H[k, d, e, i, b]. Two products and a transposed copy of the node Hessians per span took ~20 of
-                # hess_lag's ~65 ms on the last stage's grid, this ~5 (session 27).
+                # hess_lag's ~60 ms on the last stage's grid; with this hess_lag took ~43 ms (session 27).
                 if Hx is None:
                     Hx = np.zeros((NDOF, self.n, NDOF, self.n))
                 for f0, ks, K in zip(gr.span_first, gr.span_index, gr.span_kron):
