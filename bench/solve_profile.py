@@ -9,7 +9,12 @@ size, the iterations, MUMPS's numerical factorisations (more than one an iterati
 inertia: it factorises first without a perturbation, then with growing ones), the iterations whose accepted Hessian
 perturbation was not zero and its median, the largest count of surplus negative eigenvalues MUMPS reported, and
 IPOPT's wall time split into the search directions (the factorisations and solves), the Hessian and the other
-evaluations. The file output costs little at this level, but it is not the benched solve: bench/solve_stride.py
+evaluations. A second table says where a stage's iterations go: how many at each barrier parameter, how many took a
+primal step cut to under 0.1 % / 10 % of their direction (the fraction-to-the-boundary rule or the line search), the
+cut steps a stage opens with (from a start whose multipliers are far from its barrier parameter: session 28 found
+the first direction ~10^4 long, cut to ~1e-9), its longest direction, the iterations whose Hessian perturbation was
+1 or more (steps damped towards the gradient's), and MUMPS's solves per factorisation (IPOPT's iterative
+refinement), its matrix reformatting and a solve's time. The file output costs little at this level, but it is not the benched solve: bench/solve_stride.py
 times that.
 MUMPS's columns: the median operations of a factorisation's elimination, its largest front (the size of the
 densest block it eliminates), its own time for a factorisation (what IPOPT's search-direction time adds to it is
@@ -53,6 +58,24 @@ class RunProfile:
     surplus_negative: int = 0  # the most negative eigenvalues MUMPS found beyond the rows' count
     factor_doubles: int = 0
     wall_s: dict[str, float] = dataclasses.field(default_factory=dict)
+    steps: list["Step"] = dataclasses.field(default_factory=list)  # the iteration summaries, iteration 0 first
+
+
+@dataclasses.dataclass(frozen=True)
+class Step:
+    """One line of IPOPT's iteration summary."""
+
+    iteration: int
+    lg_mu: float
+    direction_norm: float  # ||d||, the search direction's largest entry
+    lg_rg: float | None  # log10 of the accepted Hessian perturbation; None: none
+    alpha_pr: float
+
+
+# an iteration's summary line, under its header: iter, objective, inf_pr, inf_du, lg(mu), ||d||, lg(rg), alpha_du,
+# alpha_pr with the line search's letter, ls
+_STEP = re.compile(r"^iter\s+objective\s+inf_pr[^\n]*\n\s*(\d+)r?\s+\S+\s+\S+\s+\S+\s+(\S+)\s+(\S+)\s+(\S+)\s+\S+"
+                   r"\s+([0-9.e+-]+)[a-zA-Z]?\s+\d+", re.M)
 
 
 def _median(values: list[float]) -> float:
@@ -78,6 +101,8 @@ def parse_journal(text: str) -> list[RunProfile]:
         r.surplus_negative = max([s for s in surplus if s > 0], default=0)
         doubles = re.findall(r"INFO\(9\)\) = (\d+)", part)
         r.factor_doubles = int(doubles[-1]) if doubles else 0
+        r.steps = [Step(int(it), float(mu), float(d), None if rg == "-" else float(rg), float(a))
+                   for it, mu, d, rg, a in _STEP.findall(part)]
         for key, label in _TIMERS.items():
             m = re.search(re.escape(label) + r"\.*:\s*\S+ \(sys:\s*\S+ wall:\s*(\S+)\)", part)
             if m:
@@ -94,6 +119,8 @@ class MumpsProfile:
     operations: list[float] = dataclasses.field(default_factory=list)  # per factorisation, its elimination's
     largest_front: int = 0
     factorisation_s: list[float] = dataclasses.field(default_factory=list)  # MUMPS's factorisation driver's
+    reformat_s: list[float] = dataclasses.field(default_factory=list)  # its reformatting of the matrix, per factorisation
+    solve_s: list[float] = dataclasses.field(default_factory=list)  # per solve (IPOPT's back-solves and refinements)
 
 
 def _floats(pattern: str, text: str) -> list[float]:
@@ -109,7 +136,9 @@ def parse_mumps(text: str) -> list[MumpsProfile]:
         runs.append(MumpsProfile(analysis[0] if analysis else 0.0,
                                  _floats(r"\(3\) Operations in node elimination\s*=\s*(\S+)", part),
                                  max(fronts, default=0),
-                                 _floats(r"Elapsed time in factorization driver\s*=\s*(\S+)", part)))
+                                 _floats(r"Elapsed time in factorization driver\s*=\s*(\S+)", part),
+                                 _floats(r"Elapsed time to reformat/distribute matrix\s*=\s*(\S+)", part),
+                                 _floats(r"Elapsed time in solve driver=\s*(\S+)", part)))
     return runs
 
 
@@ -126,6 +155,29 @@ def _stdout_to(path: Path):
             sys.stdout.flush()
             os.dup2(saved, 1)
             os.close(saved)
+
+
+def _print_iterations(runs: list[RunProfile], mumps: list[MumpsProfile], names: list[str]) -> None:
+    """Where each stage's iterations go (the second table: see the module's docstring)."""
+    print(f"{'stage':<56} {'iterations at each lg(mu)':<34} {'cut<1e-3':>8} {'cut<0.1':>7} {'opening':>7} "
+          f"{'max |d|':>8} {'rg>=0':>5} {'solves/fact':>11} {'reformat ms':>11} {'solve ms':>8}")
+    for name, r, m in zip(names, runs, mumps):
+        steps = r.steps[1:]  # iteration 0 is the start: no step
+        phases: dict[float, int] = {}
+        for st in steps:
+            phases[st.lg_mu] = phases.get(st.lg_mu, 0) + 1
+        opening = next((i for i, st in enumerate(steps) if st.alpha_pr >= 1e-2), len(steps))
+        print(f"{name[:56]:<56} {', '.join(f'{mu:g}: {n}' for mu, n in phases.items())[:34]:<34} "
+              f"{sum(st.alpha_pr < 1e-3 for st in steps):8d} {sum(st.alpha_pr < 0.1 for st in steps):7d} "
+              f"{opening:7d} {max((st.direction_norm for st in steps), default=float('nan')):8.1e} "
+              f"{sum(st.lg_rg is not None and st.lg_rg >= 0.0 for st in steps):5d} "
+              f"{len(m.solve_s) / max(len(m.factorisation_s), 1):11.2f} {1e3 * _median(m.reformat_s):11.1f} "
+              f"{1e3 * _median(m.solve_s):8.1f}")
+    print("columns: lg(mu): the barrier parameter's log10 and the iterations at it; cut<1e-3, cut<0.1: iterations "
+          "whose primal step was under that fraction of their direction; opening: the cut steps (under 1e-2) a stage "
+          "starts with; max |d|: its longest search direction (largest entry); rg>=0: iterations whose Hessian "
+          "perturbation was 1 or more; solves/fact, reformat ms, solve ms: MUMPS's solves per factorisation, its "
+          "median time to reformat the matrix for a factorisation and a solve's")
 
 
 def main() -> None:
@@ -183,6 +235,8 @@ def main() -> None:
           "count in a rejected factorisation; MB = the factors' doubles; seconds are IPOPT's wall timers; Mflop, "
           "front, MUMPS ms: MUMPS's median operations and its own time per factorisation, its largest front; "
           "analysis: its ordering's seconds")
+    _print_iterations(runs, mumps, [stages[k].name if len(runs) == len(stages) else f"run {k + 1}"
+                                    for k in range(len(runs))])
     print(f"journal: {journal}, MUMPS's output: {mumps_log}")
     print(_machine_probe())
 
