@@ -14,8 +14,8 @@ primal step cut to under 0.1 % / 10 % of their direction (the fraction-to-the-bo
 cut steps a stage opens with (from a start whose multipliers are far from its barrier parameter: session 28 found
 the first direction ~10^4 long, cut to ~1e-9), its longest direction, the iterations whose Hessian perturbation was
 1 or more (steps damped towards the gradient's), and MUMPS's solves per factorisation (IPOPT's iterative
-refinement), its matrix reformatting and a solve's time. The file output costs little at this level, but it is not the benched solve: bench/solve_stride.py
-times that.
+refinement), its matrix reformatting and a solve's time. The file output costs little at this level, but it is not
+the benched solve: bench/solve_stride.py times that.
 MUMPS's columns: the median operations of a factorisation's elimination, its largest front (the size of the
 densest block it eliminates), its own time for a factorisation (what IPOPT's search-direction time adds to it is
 IPOPT's assembly and back-solves) and its one analysis (the ordering) per IPOPT run.
@@ -119,7 +119,7 @@ class MumpsProfile:
     operations: list[float] = dataclasses.field(default_factory=list)  # per factorisation, its elimination's
     largest_front: int = 0
     factorisation_s: list[float] = dataclasses.field(default_factory=list)  # MUMPS's factorisation driver's
-    reformat_s: list[float] = dataclasses.field(default_factory=list)  # its reformatting of the matrix, per factorisation
+    reformat_s: list[float] = dataclasses.field(default_factory=list)  # reformatting the matrix, per factorisation
     solve_s: list[float] = dataclasses.field(default_factory=list)  # per solve (IPOPT's back-solves and refinements)
 
 
@@ -167,7 +167,7 @@ def _print_iterations(runs: list[RunProfile], mumps: list[MumpsProfile], names: 
         for st in steps:
             phases[st.lg_mu] = phases.get(st.lg_mu, 0) + 1
         opening = next((i for i, st in enumerate(steps) if st.alpha_pr >= 1e-2), len(steps))
-        print(f"{name[:56]:<56} {', '.join(f'{mu:g}: {n}' for mu, n in phases.items())[:34]:<34} "
+        print(f"{name[:56]:<56} {', '.join(f'{mu:g}: {n}' for mu, n in phases.items()):<34} "
               f"{sum(st.alpha_pr < 1e-3 for st in steps):8d} {sum(st.alpha_pr < 0.1 for st in steps):7d} "
               f"{opening:7d} {max((st.direction_norm for st in steps), default=float('nan')):8.1e} "
               f"{sum(st.lg_rg is not None and st.lg_rg >= 0.0 for st in steps):5d} "
@@ -212,8 +212,8 @@ def main() -> None:
           f"{'surplus':>7} {'MB':>5} {'IPOPT s':>8} {'search':>7} {'ms/fact':>7} {'Hessian':>7} {'eval':>6} "
           f"{'Mflop':>6} {'front':>5} {'MUMPS ms':>8} {'analysis':>8}")
     tot = {"it": 0, "fact": 0, "overall": 0.0, "search": 0.0, "hessian": 0.0}
-    for k, r in enumerate(runs):
-        name = stages[k].name if len(runs) == len(stages) else f"run {k + 1}"
+    names = [stages[k].name if len(runs) == len(stages) else f"run {k + 1}" for k in range(len(runs))]
+    for name, r, m in zip(names, runs, mumps):
         w = r.wall_s
         per_fact = 1e3 * w.get("search", float("nan")) / r.factorisations if r.factorisations else float("nan")
         med = f"{statistics.median(r.perturbed):.1e}" if r.perturbed else "-"
@@ -221,8 +221,8 @@ def main() -> None:
               f"{r.factorisations:5d} {r.factorisations / max(r.iterations, 1):5.2f} {len(r.perturbed):9d} {med:>8} "
               f"{r.surplus_negative:7d} {8 * r.factor_doubles / 1e6:5.1f} {w.get('overall', 0):8.1f} "
               f"{w.get('search', 0):7.1f} {per_fact:7.0f} {w.get('hessian', 0):7.1f} {w.get('evaluations', 0):6.1f} "
-              f"{_median(mumps[k].operations) / 1e6:6.0f} {mumps[k].largest_front:5d} "
-              f"{1e3 * _median(mumps[k].factorisation_s):8.0f} {mumps[k].analysis_s:8.2f}")
+              f"{_median(m.operations) / 1e6:6.0f} {m.largest_front:5d} "
+              f"{1e3 * _median(m.factorisation_s):8.0f} {m.analysis_s:8.2f}")
         tot["it"] += r.iterations
         tot["fact"] += r.factorisations
         for key in ("overall", "search", "hessian"):
@@ -235,8 +235,7 @@ def main() -> None:
           "count in a rejected factorisation; MB = the factors' doubles; seconds are IPOPT's wall timers; Mflop, "
           "front, MUMPS ms: MUMPS's median operations and its own time per factorisation, its largest front; "
           "analysis: its ordering's seconds")
-    _print_iterations(runs, mumps, [stages[k].name if len(runs) == len(stages) else f"run {k + 1}"
-                                    for k in range(len(runs))])
+    _print_iterations(runs, mumps, names)
     print(f"journal: {journal}, MUMPS's output: {mumps_log}")
     print(_machine_probe())
 
