@@ -65,7 +65,6 @@ class RunProfile:
 class Step:
     """One line of IPOPT's iteration summary."""
 
-    iteration: int
     lg_mu: float
     direction_norm: float  # ||d||, the search direction's largest entry
     lg_rg: float | None  # log10 of the accepted Hessian perturbation; None: none
@@ -74,7 +73,7 @@ class Step:
 
 # an iteration's summary line, under its header: iter, objective, inf_pr, inf_du, lg(mu), ||d||, lg(rg), alpha_du,
 # alpha_pr with the line search's letter, ls
-_STEP = re.compile(r"^iter\s+objective\s+inf_pr[^\n]*\n\s*(\d+)r?\s+\S+\s+\S+\s+\S+\s+(\S+)\s+(\S+)\s+(\S+)\s+\S+"
+_STEP = re.compile(r"^iter\s+objective\s+inf_pr[^\n]*\n\s*\d+r?\s+\S+\s+\S+\s+\S+\s+(\S+)\s+(\S+)\s+(\S+)\s+\S+"
                    r"\s+([0-9.e+-]+)[a-zA-Z]?\s+\d+", re.M)
 
 
@@ -101,8 +100,8 @@ def parse_journal(text: str) -> list[RunProfile]:
         r.surplus_negative = max([s for s in surplus if s > 0], default=0)
         doubles = re.findall(r"INFO\(9\)\) = (\d+)", part)
         r.factor_doubles = int(doubles[-1]) if doubles else 0
-        r.steps = [Step(int(it), float(mu), float(d), None if rg == "-" else float(rg), float(a))
-                   for it, mu, d, rg, a in _STEP.findall(part)]
+        r.steps = [Step(float(mu), float(d), None if rg == "-" else float(rg), float(a))
+                   for mu, d, rg, a in _STEP.findall(part)]
         for key, label in _TIMERS.items():
             m = re.search(re.escape(label) + r"\.*:\s*\S+ \(sys:\s*\S+ wall:\s*(\S+)\)", part)
             if m:

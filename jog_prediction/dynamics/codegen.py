@@ -100,6 +100,24 @@ def _count_compile(started: float, spent: list) -> None:
             _compile_s += time.perf_counter() - started
 
 
+def build_library(lib: Path, write_source: Callable[[Path], Path], flags: Sequence[str] = (),
+                  link: Sequence[str] = ()) -> None:
+    """Compile the C file that ``write_source`` writes into the directory it is given into the shared library
+    ``lib``, with the system compiler: ``flags`` before the source, ``link`` (libraries, linker options) after it.
+    The build happens in a directory of its own beside ``lib`` and the library is moved into place whole, so a
+    concurrent process never loads a half-written one and two that race each build their own.
+    Raises RuntimeError with the compiler's message if it fails."""
+    cc = compiler()
+    with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
+        src = write_source(Path(tmp))
+        out = Path(tmp) / lib.name
+        res = subprocess.run([cc, "-shared", "-fPIC", *flags, "-o", str(out), str(src), *link],
+                             capture_output=True, text=True)
+        if res.returncode != 0:
+            raise RuntimeError(f"compiling {lib.name} failed: {res.stderr.strip()[:2000]}")
+        os.replace(out, lib)
+
+
 def _library(fn: ca.Function, flags: tuple[str, ...], spent: list | None) -> Path:
     """The compiled library of ``fn`` in the cache, compiled first if it is not there."""
     global _compile_s
@@ -111,17 +129,15 @@ def _library(fn: ca.Function, flags: tuple[str, ...], spent: list | None) -> Pat
         started = time.perf_counter()
         print(f"jog_prediction: compiling {name} ({fn.n_instructions()} instructions, {' '.join(flags)}; once, then "
               f"loaded from {cache_dir()})", file=sys.stderr, flush=True)
-        with tempfile.TemporaryDirectory(dir=cache_dir()) as tmp:
+
+        def generate(tmp: Path) -> Path:
             # into the directory by prefix, not by changing the working directory: compiled_by_recipe runs two at a time
             gen = ca.CodeGenerator(f"{name}.c")
             gen.add(fn)
-            gen.generate(tmp + os.sep)
-            out = Path(tmp) / f"{name}.so"
-            res = subprocess.run([cc, "-shared", "-fPIC", *flags, "-o", str(out), str(Path(tmp) / f"{name}.c"), "-lm"],
-                                 capture_output=True, text=True)
-            if res.returncode != 0:
-                raise RuntimeError(f"compiling {name} failed: {res.stderr.strip()[:2000]}")
-            os.replace(out, lib)  # atomic: concurrent processes never load a half-written library
+            gen.generate(str(tmp) + os.sep)
+            return tmp / f"{name}.c"
+
+        build_library(lib, generate, flags, ("-lm",))
         took = time.perf_counter() - started
         if spent is not None:
             spent.append(took)

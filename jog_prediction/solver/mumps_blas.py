@@ -19,7 +19,6 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import os
-import subprocess
 import sys
 import threading
 from pathlib import Path
@@ -60,24 +59,19 @@ def _casadi_openblas_loaded() -> bool:
 
 
 def _build(lib: Path) -> Path:
-    from ..dynamics.codegen import cache_dir, compiler
+    from ..dynamics.codegen import build_library, cache_dir, compiler
 
-    cc = compiler()
     source = _source()
-    key = hashlib.sha256("\0".join((source, str(lib), cc)).encode()).hexdigest()[:20]
+    key = hashlib.sha256("\0".join((source, str(lib), compiler())).encode()).hexdigest()[:20]
     out = cache_dir() / f"mumps_blas_{key}.so"
-    if not out.exists():  # each process compiles its own files and renames the result: another may race it
-        src = out.with_name(f"{out.stem}.{os.getpid()}.c")
-        tmp = out.with_name(f"{out.name}.{os.getpid()}.tmp")
-        src.write_text(source)
-        try:
-            subprocess.run([cc, "-shared", "-fPIC", "-o", str(tmp), str(src), f"-Wl,-soname,{SONAME}",
-                            f"-L{lib.parent}", f"-l:{lib.name}", f"-Wl,-rpath,{lib.parent}"],
-                           check=True, capture_output=True, text=True)
-            os.replace(tmp, out)
-        finally:
-            src.unlink(missing_ok=True)
-            tmp.unlink(missing_ok=True)
+    if not out.exists():
+
+        def write(tmp: Path) -> Path:
+            (tmp / "mumps_blas.c").write_text(source)
+            return tmp / "mumps_blas.c"
+
+        build_library(out, write, link=(f"-Wl,-soname,{SONAME}", f"-L{lib.parent}", f"-l:{lib.name}",
+                                        f"-Wl,-rpath,{lib.parent}"))
     return out
 
 
@@ -101,9 +95,7 @@ def use_fast_blas() -> str:
                 raise RuntimeError(f"{lib.name} lacks {', '.join(missing)}")
             ctypes.CDLL(str(_build(lib)))
             _state["blas"] = f"scipy-openblas32 ({lib})"
-        except subprocess.CalledProcessError as exc:
-            why = f"the compiler failed: {exc.stderr.strip()[-500:]}"
-        except (ImportError, OSError, RuntimeError) as exc:
+        except (ImportError, OSError, RuntimeError) as exc:  # RuntimeError: no compiler, or the compile failed
             why = str(exc)
         if why:
             print(f"jog_prediction: MUMPS runs on CasADi's OpenBLAS (slower): {why}", file=sys.stderr, flush=True)
