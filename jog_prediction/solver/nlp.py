@@ -35,6 +35,7 @@ from ..dynamics.codegen import compile_flags, compiled_by_recipe
 from ..formulation.stride import StrideProblem, linear_rows
 from ..model.joints import NDOF
 from ..object_cache import ObjectCache
+from . import scatter
 
 NZ = 3 * NDOF
 
@@ -255,6 +256,7 @@ class _Group:
         built = _node_functions_of(group, flags)
         self.R = R = built.R
         self.numeric_effort, self.n_tau, self.jt_flat = built.numeric_effort, built.n_tau, built.jt_flat
+        self.jt_src = None if self.jt_flat is None else np.arange(np.asarray(self.jt_flat).size)
         self.gauss_newton_effort = bool(gauss_newton_effort)
         self.hess_dense, self.hess_flat, self.nw_curved = built.hess_dense, built.hess_flat, built.nw_curved
         if self.hess_dense:
@@ -643,14 +645,18 @@ class StrideNLP:
                 continue
             G, _, J = self._node_derivatives(gr, x)[:3]
             J = J.reshape(gr.N, -1)
-            contrib = J[:, :gr.jz_n, None] * gr.jz_basis  # (N, nnz_z, 4)
-            nz += np.bincount(gr.jtarget, weights=contrib.reshape(-1), minlength=nz.size)
+            # each (node, z nonzero, control point) product J * basis onto its NLP entry; the groups' rows differ,
+            # so no other group's sum has touched these entries (scatter.bincount_rows's condition)
+            scatter.bincount_rows(nz, gr.jtarget, J, gr.jz_basis)
             if gr.nw:
                 nz[gr.wtarget] += J[:, gr.jz_n:].reshape(-1)  # one NLP entry per node entry
             parts.append(G)
         nz[self._jc_target] += self._jc_vals
         out_g[:] = self._select(np.concatenate(parts + [self.Gc @ x]))
-        out_jac[:] = nz if self.all_rows else nz[self._jsel]
+        if self.all_rows:
+            out_jac[:] = nz
+        else:
+            np.take(nz, self._jsel, out=out_jac)
 
     def hess_lag(self, x, p, lam_f, lam_g, out_h):
         w1, w2 = float(p[0]), float(p[1])
@@ -659,6 +665,7 @@ class StrideNLP:
         Hx = None
         lam_g = self.full_multipliers(lam_g)
         nz = np.zeros(self.hess_sp.nnz())
+        scattered = False  # whether a sparse group's node Hessians are in nz yet
         for gr in self.groups:
             lam = lam_g[gr.row_offset: gr.row_offset + gr.R * gr.N]  # node-major = (R, N) column-major
             sig = sf * w2 * gr.effort_weights
@@ -680,7 +687,7 @@ class StrideNLP:
                 if gr.numeric_effort and np.any(sig):  # 2 sig J'J, either effort Hessian, made in that layout
                     jt = self._node_derivatives(gr, x)[4]
                     JtT = np.zeros((N, m * gr.n_tau))
-                    JtT[:, gr.jt_flat] = jt.reshape(N, -1)
+                    scatter.rows_scatter(JtT, gr.jt_flat, jt.reshape(N, -1), gr.jt_src, add=False)
                     JtT = JtT.reshape(N, m, gr.n_tau)
                     Js = JtT * (2.0 * sig)[:, None, None]
                     Jz = JtT[:, :NZ].reshape(N, 3, NDOF, gr.n_tau)
@@ -689,8 +696,8 @@ class StrideNLP:
                     Hw = np.matmul(Js, JtT[:, NZ:].transpose(0, 2, 1)).reshape(N, m * nwc)
                 else:
                     Hz, Hw = np.zeros((N, 9 * NDOF * NDOF)), np.zeros((N, m * nwc))
-                Hz[:, gr.hz_flat] += Hk[:, gr.hz_src]
-                Hw[:, gr.hw_flat] += Hk[:, gr.hw_src]
+                scatter.rows_scatter(Hz, gr.hz_flat, Hk, gr.hz_src)
+                scatter.rows_scatter(Hw, gr.hw_flat, Hk, gr.hw_src)
                 # sum over a span's nodes k of M_k' H_k M_k, one matrix product per span (the nodes of a span share
                 # their 4 control points): blk[(j, l), (i, b)] = sum over (k, d, e) of B[d, k, j] B[e, k, l]
                 # H[k, d, e, i, b]. Two products and a transposed copy of the node Hessians per span took ~20 of
@@ -707,10 +714,17 @@ class StrideNLP:
                     nz += np.bincount(gr.zw_target.reshape(-1), weights=zw.reshape(-1), minlength=nz.size)
                     a, b = gr.ww_ab
                     nz[gr.ww_target.reshape(-1)] += Hw[:, NZ:][:, a, b].reshape(-1)
-            else:
-                nz += np.bincount(gr.htarget, weights=H[gr.hsource] * gr.hweight, minlength=nz.size)
+            elif not scattered:
+                # the control points' entries: the dense groups' wait in Hx, the lifted columns' (zw, ww) are
+                # others, so none is touched yet (scatter.bincount_gather's condition)
+                scatter.bincount_gather(nz, gr.htarget, H, gr.hsource, gr.hweight)
+                scattered = True
+            else:  # another sparse group: its own sum, then added (as numpy did)
+                part = np.zeros_like(nz)
+                scatter.bincount_gather(part, gr.htarget, H, gr.hsource, gr.hweight)
+                nz += part
         if Hx is not None:
-            nz[self._hpp_idx] += Hx.reshape(-1)[self._hpp_flat]
+            scatter.rows_scatter(nz[None, :], self._hpp_idx, Hx.reshape(1, -1), self._hpp_flat)
         if w1 != 0.0:
             nz[self._ttarget] += sf * w1 * self._tvals
         if w3 != 0.0:
