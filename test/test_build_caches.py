@@ -139,3 +139,46 @@ def test_an_nlp_rebound_to_another_load_or_subject_mass_is_that_tasks_nlp_to_the
     assert ipopt._kept_nlp(dataclasses.replace(b, boundary=object()), rows) is None
     with pytest.raises(ValueError, match="another structure"):
         reused.rebind(other)
+
+
+def test_an_nlp_with_other_rows_selected_is_the_nlp_built_with_them_to_the_bit():
+    """The kinematic and ground stages share a time grid and differ in their rows: the ground stage takes the kept
+    NLP with its rows selected (StrideNLP.select_rows) instead of building its own."""
+    import numpy as np
+
+    from jog_prediction.solver import ipopt
+
+    settings = FormulationSettings.load(overrides={"nodes": 4, "control_points": 9, "kinematic_rate_hz": 50.0})
+    problem = _problem(build_human_model(), settings)
+    first = StrideNLP.bounded_rows(problem, "contact_height,contact_velocity,contact_position,contact_roll")
+    rows = StrideNLP.bounded_rows(problem, "contact_height,contact_velocity,unilateral,friction,zmp,flight_wrench")
+    assert not np.array_equal(first, rows)
+    fresh = StrideNLP(problem, rows=rows)
+    ipopt._keep_nlp(StrideNLP(problem, rows=first))
+    reused = ipopt._kept_nlp(problem, rows)
+    assert reused is not None and not ipopt._KEPT_NLP
+    assert np.array_equal(reused.kept, fresh.kept) and reused.ng == fresh.ng
+    assert reused.jac_sp == fresh.jac_sp
+    assert [g.any_kept for g in reused.groups] == [g.any_kept for g in fresh.groups]
+    for a, b in zip(reused.groups, fresh.groups):
+        np.testing.assert_array_equal(a.lift_free, b.lift_free)
+    assert not all(np.all(g.lift_free) for g in fresh.groups if g.nw)  # rows that leave a lifted block fixed
+    x0 = fresh.lift(problem.x0)
+    for u, v in zip((*reused.variable_bounds(problem.lbx, problem.ubx, x0), *reused.bounds()),
+                    (*fresh.variable_bounds(problem.lbx, problem.ubx, x0), *fresh.bounds())):
+        np.testing.assert_array_equal(u, v)
+    rng = np.random.default_rng(4)
+    p = np.array([0.5, 0.5, 0.0])
+    x = fresh.lift(problem.x0 + rng.normal(scale=0.05, size=problem.x0.size))
+    lam = rng.normal(size=fresh.ng)
+    outs = []
+    for nlp in (fresh, reused):
+        g, jac, h = np.zeros(nlp.ng), np.zeros(nlp.jac_sp.nnz()), np.zeros(nlp.hess_sp.nnz())
+        nlp.jac_g(x, p, g, jac)
+        nlp.hess_lag(x, p, np.ones(1), lam, h)
+        outs.append((g, jac, h, nlp.g_value(x)))
+    for u, v in zip(*outs):
+        np.testing.assert_array_equal(u, v)
+    # every row again
+    ipopt._keep_nlp(reused)
+    assert ipopt._kept_nlp(problem, None).ng == StrideNLP(problem).ng

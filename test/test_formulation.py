@@ -869,6 +869,35 @@ def test_straight_continuity_rows_are_eq_4_8(small_problem):
     assert np.array_equal(ub, np.concatenate([np.zeros(54 + 55), eps * np.ones(55)]))
 
 
+def test_the_linear_rows_continuity_part_is_the_continuity_rows_built_once_per_plan_and_epsilon(small_problem,
+                                                                                               monkeypatch):
+    from jog_prediction.formulation import stride as stride_module
+    from jog_prediction.formulation.stride import linear_rows
+
+    builds = []
+    original = stride_module.continuity_rows
+    monkeypatch.setattr(stride_module, "continuity_rows", lambda *a: builds.append(1) or original(*a))
+
+    P = np.random.default_rng(6).normal(size=(small_problem.basis.n_ctrl, 55))
+    g, lb, ub = _continuity_values(small_problem, P)
+    A, lb_a, ub_a = linear_rows(small_problem)
+    x = np.zeros(small_problem.n_lifted_variables)
+    x[:small_problem.n_variables] = P.T.reshape(-1)
+    assert np.allclose(A[:g.size] @ x, g, atol=1e-12)
+    assert np.array_equal(lb_a[:g.size], lb) and np.array_equal(ub_a[:g.size], ub)
+    kept = len(builds)
+    A[:] = 0.0  # the caller's copy
+    lb_a[:] = 7.0
+    again = linear_rows(dataclasses.replace(small_problem))  # another problem object, the same basis and plan
+    assert len(builds) == kept  # found, not built
+    assert np.count_nonzero(again[0]) > 0 and np.array_equal(again[1][:g.size], lb)
+    eps = small_problem.settings.acceleration_continuity_epsilon
+    wider = dataclasses.replace(small_problem, settings=dataclasses.replace(small_problem.settings,
+                                                                            acceleration_continuity_epsilon=2.0 * eps))
+    assert np.array_equal(linear_rows(wider)[1][:g.size], 2.0 * lb)  # only the acceleration rows' bounds are nonzero
+    assert len(builds) == kept + 1
+
+
 def test_curved_continuity_rows_rotate_the_start_about_the_turn_centre(curved_problem):
     """Thesis ch. 5 (eq. 5.11 for a stride that turns): on the ccw circle (R = 1.5 m, heading 0, centre at
     (0, 1.5)) GR1(T) = GR1(0) + 2 theta, the pelvis's horizontal position / velocity / acceleration at T are

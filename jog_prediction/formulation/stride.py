@@ -1157,14 +1157,30 @@ def fore_aft_shape_nodes(problem: StrideProblem) -> list[tuple[int, float, int]]
     return sorted(set(out))
 
 
+# continuity_rows as a matrix: each stage's bounds and NLP ask for the linear rows (16 ms a build, ~18 times a stride)
+_CONTINUITY: ObjectCache[tuple] = ObjectCache(kept=8)
+
+
+def _continuity_jacobian(problem: StrideProblem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(G, lb, ub) of ``continuity_rows``, which are linear in the control points (G: their Jacobian), built once
+    for the basis, the plan and the acceleration epsilon they depend on; the caller gets copies."""
+    def build():
+        X = ca.MX.sym("x", problem.n_variables)
+        gc, lbc, ubc = continuity_rows(problem, ca.reshape(X, problem.basis.n_ctrl, NDOF))
+        G = np.array(ca.densify(ca.Function("gc", [X], [ca.jacobian(gc, X)])(np.zeros(problem.n_variables))))
+        return G, np.asarray(lbc, dtype=float), np.asarray(ubc, dtype=float)
+
+    G, lb, ub = _CONTINUITY.get(problem.basis, build,
+                                (problem.plan, problem.n_variables, problem.settings.acceleration_continuity_epsilon))
+    return G.copy(), lb.copy(), ub.copy()
+
+
 def linear_rows(problem: StrideProblem, constraints: str = "all") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(A, lb, ub) of the rows linear in the NLP's x (``problem.n_lifted_variables`` columns): the continuity
     rows (always bounded), then the vertical_load_shape, fore_aft_shape and stance_load_shape rows (bounded when
     the stage's constraints name them)."""
     if problem.boundary is None:
-        X = ca.MX.sym("x", problem.n_variables)
-        gc, lbc, ubc = continuity_rows(problem, ca.reshape(X, problem.basis.n_ctrl, NDOF))
-        Gc = np.array(ca.densify(ca.Function("gc", [X], [ca.jacobian(gc, X)])(np.zeros(problem.n_variables))))
+        Gc, lbc, ubc = _continuity_jacobian(problem)
     else:
         Gc, lbc, ubc = boundary_rows(problem.basis, problem.plan.heading_rad, problem.boundary, problem.settings)
     pairs = vertical_load_shape_pairs(problem)

@@ -153,14 +153,18 @@ def _nlp_key(problem: StrideProblem, rows: np.ndarray | None) -> tuple | None:
 
 
 def _kept_nlp(problem: StrideProblem, rows: np.ndarray | None) -> StrideNLP | None:
-    """The kept NLP rebound to ``problem`` if it has the same key, else None (and the kept one dropped)."""
+    """The kept NLP rebound to ``problem`` if it has the same key, or one that differs in its rows only (the
+    kinematic stage's for the ground stage: the same grid) with ``rows`` selected; else None (and the kept one
+    dropped)."""
     key = _nlp_key(problem, rows)
     with _KEPT_LOCK:
         kept = _KEPT_NLP[:]
         _KEPT_NLP.clear()
-    if kept and key is not None and kept[0][0] == key:
+    if kept and key is not None and kept[0][0][:-1] == key[:-1]:
         nlp = kept[0][1]
         nlp.rebind(problem)
+        if kept[0][0][-1] != key[-1]:
+            nlp.select_rows(rows)
         return nlp
     return None
 

@@ -40,6 +40,16 @@ from . import scatter
 NZ = 3 * NDOF
 
 
+def _sparse_dm(a: np.ndarray) -> ca.DM:
+    """``a`` as a DM of its nonzeros. ca.DM of a numpy matrix keeps every entry: the linear rows (290 x 2,983 with
+    846 nonzeros on the last stage's grid) took 86 ms to convert at each solver's set-up, and IPOPT's every g
+    evaluation multiplied all 0.87 M. A product skips no nonzero and adds the rest in the same order, so g is the
+    same to the bit."""
+    cols, rows = np.nonzero(np.asarray(a, dtype=float).T)  # column by column, as a DM holds them
+    sp = ca.Sparsity.triplet(a.shape[0], a.shape[1], rows.tolist(), cols.tolist())
+    return ca.DM(sp, a[rows, cols])
+
+
 class _NumpyFunction(ca.Callback):
     """A CasADi Function whose value is computed by a bound method of a StrideNLP on numpy arrays.
 
@@ -388,21 +398,8 @@ class StrideNLP:
         self._jc_target = jmap[start:]
         self._jc_vals = self.Gc[crr, ccc]
         self._jnnz_full = jac_sp_full.nnz()
-        kept = np.arange(self.ng_full) if selected is None else np.asarray(selected, dtype=np.int64)
-        if kept.size and (np.any(np.diff(kept) <= 0) or kept[0] < 0 or kept[-1] >= self.ng_full):
-            raise ValueError("rows must be increasing indices into the constraint vector")
-        self.kept = kept
-        self.ng = int(kept.size)
-        self.all_rows = selected is None
-        self.jac_sp, jsel = jac_sp_full.sub(kept.tolist(), list(range(self.nx)))
-        self._jsel = np.asarray(jsel, dtype=np.int64)
-        for gr in self.groups:  # a group none of whose rows are selected needs no Jacobian
-            gr.any_kept = bool(np.any((kept >= gr.row_offset) & (kept < gr.row_offset + gr.R * gr.N)))
-            # without its defining rows a lifted block means nothing: the solver holds it fixed
-            gr.lift_free = np.ones(gr.nw, dtype=bool)
-            for _, rows_k, cols_k in gr.lift_layout:
-                gr.lift_free[cols_k] = bool(np.all(np.isin(
-                    gr.row_offset + np.arange(gr.N)[:, None] * gr.R + np.arange(gr.R)[rows_k][None, :], kept)))
+        self._jac_sp_full = jac_sp_full
+        self.select_rows(selected)
 
         # Hessian sparsity (upper triangle): coupled DOF pairs at control points sharing a node support,
         # the tracking blocks (dense within each DOF), and each lifted node's (control points, w) and (w, w)
@@ -482,6 +479,26 @@ class StrideNLP:
             assert np.all(self._starget >= 0)
         self._buffers = {}
         self._derivative_cache: dict[int, tuple[np.ndarray, tuple[np.ndarray, ...]]] = {}
+
+    def select_rows(self, rows: np.ndarray | None) -> None:
+        """Serve the rows ``rows`` (None: every row) from now on: what depends on them (the Jacobian's pattern, the
+        groups with a selected row, the lifted blocks their rows define). The kinematic and ground stages share a
+        grid and differ in their rows; building the ground stage's NLP anew took 0.43 s (solver/ipopt.py)."""
+        kept = np.arange(self.ng_full) if rows is None else np.asarray(rows, dtype=np.int64)
+        if kept.size and (np.any(np.diff(kept) <= 0) or kept[0] < 0 or kept[-1] >= self.ng_full):
+            raise ValueError("rows must be increasing indices into the constraint vector")
+        self.kept = kept
+        self.ng = int(kept.size)
+        self.all_rows = rows is None
+        self.jac_sp, jsel = self._jac_sp_full.sub(kept.tolist(), list(range(self.nx)))
+        self._jsel = np.asarray(jsel, dtype=np.int64)
+        for gr in self.groups:  # a group none of whose rows are selected needs no Jacobian
+            gr.any_kept = bool(np.any((kept >= gr.row_offset) & (kept < gr.row_offset + gr.R * gr.N)))
+            # without its defining rows a lifted block means nothing: the solver holds it fixed
+            gr.lift_free = np.ones(gr.nw, dtype=bool)
+            for _, rows_k, cols_k in gr.lift_layout:
+                gr.lift_free[cols_k] = bool(np.all(np.isin(
+                    gr.row_offset + np.arange(gr.N)[:, None] * gr.R + np.arange(gr.R)[rows_k][None, :], kept)))
 
     def rebind(self, problem: StrideProblem) -> None:
         """Serve ``problem`` from now on: one that differs from this NLP's only in its loads or its subject's body
@@ -766,12 +783,12 @@ class StrideNLP:
         f1 = 0
         for i in np.flatnonzero(self.track_mask):
             f1 = f1 + ca.mtimes(E[:, int(i)].T, ca.mtimes(ca.DM(Wt[i]), E[:, int(i)]))
-        g = ca.vertcat(*gs, ca.mtimes(ca.DM(self.Gc), X))
+        g = ca.vertcat(*gs, ca.mtimes(_sparse_dm(self.Gc), X))
         if not self.all_rows:
             g = g[self.kept.tolist()]
         f = w[0] * f1 + w[1] * f2
         if self.sym_A is not None:
-            f = f + w[2] * ca.sumsqr(ca.mtimes(ca.DM(self.sym_A), X[:self.n_ctrl_vars]) - ca.DM(self.sym_b))
+            f = f + w[2] * ca.sumsqr(ca.mtimes(_sparse_dm(self.sym_A), X[:self.n_ctrl_vars]) - ca.DM(self.sym_b))
         return X, w, f, g
 
     def bounds(self, constraints: str = "all", torque_limit_scale: float = 1.0):
