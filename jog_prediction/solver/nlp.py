@@ -219,10 +219,11 @@ def node_compile_flags(problem: StrideProblem) -> tuple[str, ...]:
 
 def prepare_derivatives(problem: StrideProblem) -> None:
     """Build (and keep) the derivative functions of ``problem``'s node functions, for every time grid (and compile
-    them where they are compiled and not on disk yet)."""
+    them where they are compiled and not on disk yet), and the assembly's kernels (solver/scatter.py)."""
     flags = node_compile_flags(problem)
     for grp in problem.groups:
         _node_functions_of(grp, flags)
+    scatter.compiled()
 
 
 class _Group:
