@@ -154,6 +154,35 @@ def dataclasses_replace_weights(problem, extra):
         problem.settings, tracking_dof_weights=tuple(weights.items()), tracking_mean_free_dofs=()))
 
 
+def test_ipopts_f_and_g_at_a_point_share_its_node_values_and_another_point_gets_its_own(small_problem, monkeypatch):
+    """The MX f and g that IPOPT evaluates at its trial points call each group's node values through a callback that
+    keeps its last inputs' outputs (solver/nlp.py _LastValues): g after f at the same point copies them."""
+    nlp = StrideNLP(small_problem)
+    X, w, f, g = nlp.expressions()
+    F, G = ca.Function("f", [X, w], [f]), ca.Function("g", [X, w], [g])
+    evaluations = []
+    for last, _ in nlp._last_values:
+        trigger = last.trigger
+        last.trigger = lambda trigger=trigger: evaluations.append(1) or trigger()
+    rng = np.random.default_rng(8)
+    p = [0.5, 0.5, 0.0]
+    x1, x2 = (nlp.lift(small_problem.x0 + rng.normal(scale=0.05, size=small_problem.x0.size)) for _ in range(2))
+    f1, g1 = float(F(x1, p)), np.array(G(x1, p)).ravel()
+    assert len(evaluations) == len(nlp.groups)  # once per group for the pair
+    f2, g2 = float(F(x2, p)), np.array(G(x2, p)).ravel()
+    assert len(evaluations) == 2 * len(nlp.groups)
+    np.testing.assert_allclose(g2, nlp.g_value(x2), rtol=1e-12, atol=1e-12)  # x2's values, not x1's
+    assert not np.allclose(g1, g2)
+    # the same to the bit as the graph that calls the mapped functions themselves
+    from jog_prediction.solver import nlp as nlp_module
+
+    monkeypatch.setattr(nlp_module, "_LastValuesFunction", lambda last: last.fn)
+    X_, w_, f_, g_ = StrideNLP(small_problem).expressions()
+    for x, fx, gx in ((x1, f1, g1), (x2, f2, g2)):
+        assert float(ca.Function("f", [X_, w_], [f_])(x, p)) == fx
+        assert np.array_equal(np.array(ca.Function("g", [X_, w_], [g_])(x, p)).ravel(), gx)
+
+
 @pytest.mark.parametrize("variant", ["small_problem", "mean_free_problem", "curved_problem", "left_step_problem"])
 def test_hand_assembled_derivatives_equal_casadi_ad(variant, request):
     small_problem = _with_effort_hessian(request.getfixturevalue(variant), "exact")

@@ -106,6 +106,57 @@ class _NumpyFunction(ca.Callback):
         return [ca.DM(sp, o) for sp, o in zip(self._out_sp, outs)]
 
 
+class _LastValues:
+    """A group's mapped node values for the MX f and g of IPOPT's trial points, the last inputs' outputs kept: IPOPT
+    asks for f and then for g at the same point, and each called the mapped function (3.5 ms on the last stage's 83
+    dynamic nodes). The second call now copies the first's outputs: the same function of the same inputs, so f and g
+    are the same to the bit."""
+
+    def __init__(self, fn: ca.Function):
+        self.fn = fn
+        self.buffer, self.trigger = fn.buffer()
+        self.inputs: list[np.ndarray] | None = None
+        self.outputs: list[np.ndarray] = []
+
+    def evaluate(self, *arrays: np.ndarray) -> None:
+        n_in = self.fn.n_in()
+        ins, outs = arrays[:n_in], arrays[n_in:]
+        if self.inputs is None or not all(np.array_equal(a, b) for a, b in zip(ins, self.inputs)):
+            for i, a in enumerate(ins):
+                self.buffer.set_arg(i, memoryview(a))
+            for i, o in enumerate(outs):
+                self.buffer.set_res(i, memoryview(o))
+            self.trigger()
+            self.inputs = [a.copy() for a in ins]
+            self.outputs = [o.copy() for o in outs]
+        else:
+            for o, v in zip(outs, self.outputs):
+                o[:] = v
+
+
+class _LastValuesFunction(_NumpyFunction):
+    """_LastValues as a CasADi Function, whose derivatives are the mapped function's own (CasADi's IPOPT interface
+    builds the Lagrangian's gradient function from f and g when it starts; the solve asks our derivatives)."""
+
+    def __init__(self, last: _LastValues):
+        fn = last.fn
+        self._mapped = fn
+        super().__init__(f"{fn.name()}_last", [fn.sparsity_in(i) for i in range(fn.n_in())],
+                         [fn.sparsity_out(i) for i in range(fn.n_out())], last.evaluate, fn.name_in(), fn.name_out())
+
+    def has_forward(self, nfwd):
+        return True
+
+    def get_forward(self, nfwd, name, inames, onames, opts):
+        return self._mapped.forward(nfwd)
+
+    def has_reverse(self, nadj):
+        return True
+
+    def get_reverse(self, nadj, name, inames, onames, opts):
+        return self._mapped.reverse(nadj)
+
+
 class _NodeFunctions:
     """The SX functions of one node of a group (value; Jacobian and effort gradient; Hessian of the Lagrangian)
     and their patterns. They depend on the group's function only, not on its time grid: the stages of a solve
@@ -769,13 +820,17 @@ class StrideNLP:
         w = ca.MX.sym("w", 3)
         P = ca.reshape(X[:self.n_ctrl_vars], self.n, NDOF)
         gs, f2 = [], 0
+        self._last_values = []  # the callbacks below and what they call (CasADi needs them while its solvers run)
         for gr in self.groups:
             B0, B1, B2 = (ca.DM(gr.B[d]) for d in range(3))
             Zs = ca.vertcat(ca.mtimes(B0, P).T, ca.mtimes(B1, P).T, ca.mtimes(B2, P).T)
             args = [Zs]
             if gr.nw:
                 args.append(ca.reshape(X[gr.col_offset:gr.col_offset + gr.N * gr.nw], gr.nw, gr.N))
-            G, eff = gr.f_val(*args, ca.DM(gr.params))
+            last = _LastValues(gr.f_val)
+            values = _LastValuesFunction(last)
+            self._last_values.append((last, values))
+            G, eff = values(*args, ca.DM(gr.params))
             gs.append(ca.vec(G))
             f2 = f2 + ca.mtimes(eff, ca.DM(gr.effort_weights))
         Bt = ca.DM(self.problem.basis.matrices(self.problem.tracking_times)[0])
