@@ -181,12 +181,22 @@ def test_ipopts_f_and_g_at_a_point_share_its_node_values_and_another_point_gets_
     for x, fx, gx in ((x1, f1, g1), (x2, f2, g2)):
         assert float(ca.Function("f", [X_, w_], [f_])(x, p)) == fx
         assert np.array_equal(np.array(ca.Function("g", [X_, w_], [g_])(x, p)).ravel(), gx)
+    # its derivatives are the mapped functions' (CasADi's IPOPT interface builds the Lagrangian's gradient from them)
+    lam = rng.normal(size=nlp.ng)
+    grad = ca.Function("grad", [X, w], [ca.gradient(f + ca.dot(ca.DM(lam), g), X)])(x2, p)
+    grad_ = ca.Function("grad", [X_, w_], [ca.gradient(f_ + ca.dot(ca.DM(lam), g_), X_)])(x2, p)
+    np.testing.assert_allclose(np.array(grad).ravel(), np.array(grad_).ravel(), rtol=1e-12, atol=1e-12)
 
 
 @pytest.mark.parametrize("variant", ["small_problem", "mean_free_problem", "curved_problem", "left_step_problem"])
-def test_hand_assembled_derivatives_equal_casadi_ad(variant, request):
+def test_hand_assembled_derivatives_equal_casadi_ad(variant, request, monkeypatch):
+    from jog_prediction.solver import nlp as nlp_module
+
     small_problem = _with_effort_hessian(request.getfixturevalue(variant), "exact")
     nlp = StrideNLP(small_problem)
+    # CasADi's AD through the mapped node functions themselves: through the callback that keeps their last values
+    # (test_ipopts_f_and_g_at_a_point_share_its_node_values...) the reference Hessians took twice as long
+    monkeypatch.setattr(nlp_module, "_LastValuesFunction", lambda last: last.fn)
     X, w, f, g = nlp.expressions()
     rng = np.random.default_rng(1)
     x = nlp.lift(small_problem.x0)
