@@ -118,6 +118,21 @@ def build_library(lib: Path, write_source: Callable[[Path], Path], flags: Sequen
         os.replace(out, lib)
 
 
+def cached_c_library(prefix: str, source: str, flags: Sequence[str] = (), link: Sequence[str] = ()) -> Path:
+    """The shared library of the C ``source`` in the cache (``prefix``_<hash of the source, compiler, flags and
+    link options>.so), compiled first (build_library) if it is not there."""
+    key = hashlib.sha256("\0".join((source, compiler(), *flags, "|", *link)).encode()).hexdigest()[:20]
+    lib = cache_dir() / f"{prefix}_{key}.so"
+    if not lib.exists():
+
+        def write(tmp: Path) -> Path:
+            (tmp / f"{prefix}.c").write_text(source)
+            return tmp / f"{prefix}.c"
+
+        build_library(lib, write, flags, link)
+    return lib
+
+
 def _library(fn: ca.Function, flags: tuple[str, ...], spent: list | None) -> Path:
     """The compiled library of ``fn`` in the cache, compiled first if it is not there."""
     global _compile_s

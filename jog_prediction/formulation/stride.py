@@ -1163,16 +1163,18 @@ _CONTINUITY: ObjectCache[tuple] = ObjectCache(kept=8)
 
 def _continuity_jacobian(problem: StrideProblem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(G, lb, ub) of ``continuity_rows``, which are linear in the control points (G: their Jacobian), built once
-    for the basis, the plan and the acceleration epsilon they depend on; the caller gets copies."""
+    for the basis, the plan and the acceleration epsilon they depend on; read-only (the cache's own arrays)."""
     def build():
         X = ca.MX.sym("x", problem.n_variables)
         gc, lbc, ubc = continuity_rows(problem, ca.reshape(X, problem.basis.n_ctrl, NDOF))
         G = np.array(ca.densify(ca.Function("gc", [X], [ca.jacobian(gc, X)])(np.zeros(problem.n_variables))))
-        return G, np.asarray(lbc, dtype=float), np.asarray(ubc, dtype=float)
+        out = (G, np.array(lbc, dtype=float), np.array(ubc, dtype=float))
+        for a in out:
+            a.setflags(write=False)
+        return out
 
-    G, lb, ub = _CONTINUITY.get(problem.basis, build,
-                                (problem.plan, problem.n_variables, problem.settings.acceleration_continuity_epsilon))
-    return G.copy(), lb.copy(), ub.copy()
+    return _CONTINUITY.get(problem.basis, build,
+                           (problem.plan, problem.n_variables, problem.settings.acceleration_continuity_epsilon))
 
 
 def linear_rows(problem: StrideProblem, constraints: str = "all") -> tuple[np.ndarray, np.ndarray, np.ndarray]:

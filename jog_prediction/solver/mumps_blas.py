@@ -17,7 +17,6 @@ missing, or CasADi's copy is loaded already, MUMPS runs on CasADi's copy, with a
 from __future__ import annotations
 
 import ctypes
-import hashlib
 import os
 import sys
 import threading
@@ -59,20 +58,10 @@ def _casadi_openblas_loaded() -> bool:
 
 
 def _build(lib: Path) -> Path:
-    from ..dynamics.codegen import build_library, cache_dir, compiler
+    from ..dynamics.codegen import cached_c_library
 
-    source = _source()
-    key = hashlib.sha256("\0".join((source, str(lib), compiler())).encode()).hexdigest()[:20]
-    out = cache_dir() / f"mumps_blas_{key}.so"
-    if not out.exists():
-
-        def write(tmp: Path) -> Path:
-            (tmp / "mumps_blas.c").write_text(source)
-            return tmp / "mumps_blas.c"
-
-        build_library(out, write, link=(f"-Wl,-soname,{SONAME}", f"-L{lib.parent}", f"-l:{lib.name}",
-                                        f"-Wl,-rpath,{lib.parent}"))
-    return out
+    return cached_c_library("mumps_blas", _source(), link=(f"-Wl,-soname,{SONAME}", f"-L{lib.parent}",
+                                                           f"-l:{lib.name}", f"-Wl,-rpath,{lib.parent}"))
 
 
 def use_fast_blas() -> str:

@@ -734,7 +734,6 @@ class StrideNLP:
         Hx = None
         lam_g = self.full_multipliers(lam_g)
         nz = np.zeros(self.hess_sp.nnz())
-        scattered = False  # whether a sparse group's node Hessians are in nz yet
         for gr in self.groups:
             lam = lam_g[gr.row_offset: gr.row_offset + gr.R * gr.N]  # node-major = (R, N) column-major
             sig = sf * w2 * gr.effort_weights
@@ -783,15 +782,11 @@ class StrideNLP:
                     nz += np.bincount(gr.zw_target.reshape(-1), weights=zw.reshape(-1), minlength=nz.size)
                     a, b = gr.ww_ab
                     nz[gr.ww_target.reshape(-1)] += Hw[:, NZ:][:, a, b].reshape(-1)
-            elif not scattered:
-                # the control points' entries: the dense groups' wait in Hx, the lifted columns' (zw, ww) are
-                # others, so none is touched yet (scatter.bincount_gather's condition)
+            else:
+                # the control points' entries of the one sparse group (the kinematic nodes'): the dense group's wait
+                # in Hx and its lifted columns' (zw, ww) are others, so none is touched yet (bincount_gather's
+                # condition for numpy's sums to the bit)
                 scatter.bincount_gather(nz, gr.htarget, H, gr.hsource, gr.hweight)
-                scattered = True
-            else:  # another sparse group: its own sum, then added (as numpy did)
-                part = np.zeros_like(nz)
-                scatter.bincount_gather(part, gr.htarget, H, gr.hsource, gr.hweight)
-                nz += part
         if Hx is not None:
             scatter.rows_scatter(nz[None, :], self._hpp_idx, Hx.reshape(1, -1), self._hpp_flat)
         if w1 != 0.0:

@@ -15,11 +15,9 @@ standard error. $JOG_PREDICTION_SCATTER=numpy keeps numpy's (the tests compare t
 from __future__ import annotations
 
 import ctypes
-import hashlib
 import os
 import sys
 import threading
-from pathlib import Path
 
 import numpy as np
 
@@ -84,19 +82,10 @@ def _library() -> ctypes.CDLL | None:
         _state["lib"] = None
         if os.environ.get(ENV, "").strip().lower() == "numpy":
             return None
-        from ..dynamics.codegen import build_library, cache_dir, compiler
+        from ..dynamics.codegen import cached_c_library
 
         try:
-            key = hashlib.sha256("\0".join((_SOURCE, compiler(), *FLAGS)).encode()).hexdigest()[:20]
-            path = cache_dir() / f"scatter_{key}.so"
-            if not path.exists():
-
-                def write(tmp: Path) -> Path:
-                    (tmp / "scatter.c").write_text(_SOURCE)
-                    return tmp / "scatter.c"
-
-                build_library(path, write, FLAGS)
-            lib = ctypes.CDLL(str(path))
+            lib = ctypes.CDLL(str(cached_c_library("scatter", _SOURCE, FLAGS)))
         except (OSError, RuntimeError) as exc:  # RuntimeError: no compiler, or the compile failed
             print(f"jog_prediction: the NLP's derivatives are assembled by numpy (slower): {exc}", file=sys.stderr,
                   flush=True)
