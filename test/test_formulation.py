@@ -188,6 +188,56 @@ def test_ipopts_f_and_g_at_a_point_share_its_node_values_and_another_point_gets_
     np.testing.assert_allclose(np.array(grad).ravel(), np.array(grad_).ravel(), rtol=1e-12, atol=1e-12)
 
 
+def test_a_stage_without_effort_evaluates_no_group_whose_rows_it_does_not_see(small_problem):
+    """The kinematic stage (effort weight 0) bounds none of the dynamic group's rows: its f and g leave that group out
+    (solver/nlp.py expressions), and are the same to the bit as the full graph's at its weights."""
+    st = small_problem.settings.stages[0]
+    assert st.effort == 0.0
+    rows = StrideNLP.bounded_rows(small_problem, st.constraints, st.torque_limit_scale)
+    nlp = StrideNLP(small_problem, rows=rows)
+    idle = [gr for gr in nlp.groups if not gr.any_kept]
+    assert idle and any(np.any(gr.effort_weights) for gr in idle)  # the dynamic nodes: rows and effort unseen
+    whole = StrideNLP(small_problem, rows=rows)  # an NLP holds the callbacks of its last graph only
+    X, w, f, g = whole.expressions()
+    full = ca.Function("fg", [X, w], [f, g])
+    X_, w_, f_, g_ = nlp.expressions(effort_weighed=False)
+    assert len(nlp._last_values) == len(nlp.groups) - len(idle)
+    lean = ca.Function("fg", [X_, w_], [f_, g_])
+    rng = np.random.default_rng(3)
+    p = [st.tracking, st.effort, st.symmetry]
+    for _ in range(2):
+        x = nlp.lift(small_problem.x0 + rng.normal(scale=0.05, size=small_problem.x0.size))
+        (fa, ga), (fb, gb) = full(x, p), lean(x, p)
+        assert float(fa) == float(fb)
+        assert np.array_equal(np.array(ga).ravel(), np.array(gb).ravel())
+        np.testing.assert_allclose(np.array(gb).ravel(), nlp.g_value(x), rtol=1e-12, atol=1e-12)
+
+
+def test_the_gradient_and_jacobian_callbacks_skip_the_f_and_g_that_ipopt_does_not_ask_of_them(small_problem):
+    """IPOPT's CasADi interface takes f and g from the MX graph and asks grad_f and jac_g for their derivatives
+    alone (their f and g outputs come as None): they then call no value function, and give the same to the bit."""
+    x = StrideNLP(small_problem).lift(small_problem.x0)
+    x = x + 0.01 * np.random.default_rng(5).normal(size=x.size)
+    p = np.array([0.5, 0.5, 0.0])
+    results = {}
+    for wanted in (True, False):
+        nlp = StrideNLP(small_problem)
+        called = []
+        call = nlp._call
+        nlp._call = lambda f, *args, call=call: called.append(f) or call(f, *args)
+        grad_f, jac_g, _ = nlp.casadi_functions()
+        grad, jac = np.zeros(nlp.nx), np.zeros(nlp.jac_sp.nnz())
+        f, g = (np.zeros(1), np.zeros(nlp.ng)) if wanted else (None, None)
+        # as CasADi calls them: buffers, None for an output its caller does not want
+        grad_f.eval_buffer([memoryview(x), memoryview(p)], [f if f is None else memoryview(f), memoryview(grad)])
+        jac_g.eval_buffer([memoryview(x), memoryview(p)], [g if g is None else memoryview(g), memoryview(jac)])
+        values = [f for f in called if any(f is gr.f_val for gr in nlp.groups)]
+        assert (len(values) == len(nlp.groups)) if wanted else not values
+        results[wanted] = grad, jac
+    assert np.array_equal(results[True][0], results[False][0])
+    assert np.array_equal(results[True][1], results[False][1])
+
+
 @pytest.mark.parametrize("variant", ["small_problem", "mean_free_problem", "curved_problem", "left_step_problem"])
 def test_hand_assembled_derivatives_equal_casadi_ad(variant, request, monkeypatch):
     from jog_prediction.solver import nlp as nlp_module

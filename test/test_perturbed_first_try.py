@@ -81,7 +81,7 @@ def test_the_free_variables_derivatives_are_the_nlps_with_an_empty_row_and_colum
     nlp = StrideNLP(problem, rows=StrideNLP.bounded_rows(problem, KINEMATIC))
     X, w, f, g = nlp.expressions()
     functions = nlp.casadi_functions()
-    Xe, fe, ge, (grad_f, jac_g, hess_lag) = _with_free_variable(X, w, f, g, functions)
+    Xe, fe, ge, (grad_f, jac_g, hess_lag) = _with_free_variable(X, w, f, g, nlp)
     assert Xe.shape[0] == nlp.nx + 1
     x = nlp.lift(problem.x0)
     xe = np.append(x, 3.0)  # the free variable's value changes nothing

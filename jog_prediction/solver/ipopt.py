@@ -196,7 +196,7 @@ class _FreeVariableSolver:
         return self._solver.stats()
 
 
-def _with_free_variable(X, w, f, g, functions):
+def _with_free_variable(X, w, f, g, nlp: StrideNLP):
     """x, f, g and the derivative functions (grad_f, jac_g, hess_lag) of an NLP with one free variable appended
     that nothing depends on.
 
@@ -210,32 +210,23 @@ def _with_free_variable(X, w, f, g, functions):
     perturb_dec_fact (1/3). The variable's step is 0 (its right-hand side is exactly 0), so the iterates are the
     NLP's. Every derivative output keeps its nonzeros; the gradient has to be dense (a structural zero there was
     read as whatever its buffer held: the variable drifted and IPOPT's dual infeasibility with it)."""
-    nx, ng = X.shape[0], g.shape[0]
-    grad_f, jac_g, hess_lag = functions
+    nx = X.shape[0]
     Xe = ca.MX.sym("x", nx + 1)
-    x = Xe[:nx]
-    fe, ge = ca.Function("fg", [X, w], [f, g])(x, w)
-    p, lam_f, lam_g = ca.MX.sym("p", w.shape[0]), ca.MX.sym("lam_f"), ca.MX.sym("lam_g", ng)
-    f_val, grad = grad_f(x, p)
-    g_val, jac = jac_g(x, p)
-    hess = hess_lag(x, p, lam_f, lam_g)
-    return Xe, fe, ge, (
-        ca.Function("nlp_grad_f_free", [Xe, p], [f_val, ca.densify(ca.vertcat(grad, ca.MX(1, 1)))], ["x", "p"],
-                    ["f", "grad_f_x"]),
-        ca.Function("nlp_jac_g_free", [Xe, p], [g_val, ca.horzcat(jac, ca.MX(ng, 1))], ["x", "p"], ["g", "jac_g_x"]),
-        ca.Function("nlp_hess_l_free", [Xe, p, lam_f, lam_g], [ca.diagcat(hess, ca.MX(1, 1))],
-                    ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]))
+    fe, ge = ca.Function("fg", [X, w], [f, g])(Xe[:nx], w)
+    return Xe, fe, ge, nlp.casadi_functions(free_variable=True)
 
 
 def _instance(problem: StrideProblem, budget: float, report, rows: np.ndarray | None = None,
-              near_mu_init: float = 0.0, perturbed_first_try: bool = False) -> _Instance:
+              near_mu_init: float = 0.0, perturbed_first_try: bool = False,
+              effort_weighed: bool = True) -> _Instance:
     nlp = _kept_nlp(problem, rows) or StrideNLP(problem, rows=rows)
-    X, w, f, g = nlp.expressions()
+    X, w, f, g = nlp.expressions(effort_weighed)
     lbg, ubg = nlp.bounds()
     opts = {f"ipopt.{k}": v for k, v in problem.settings.ipopt}
-    functions = nlp.casadi_functions()
     if perturbed_first_try:
-        X, f, g, functions = _with_free_variable(X, w, f, g, functions)
+        X, f, g, functions = _with_free_variable(X, w, f, g, nlp)
+    else:
+        functions = nlp.casadi_functions()
     cb = _IterationCallback(X.shape[0], g.shape[0], 3, lbg, ubg, report)
     grad_f, jac_g, hess_lag = functions
     opts.update({"iteration_callback": cb, "print_time": False, "ipopt.sb": "yes", "ipopt.max_wall_time": budget,
@@ -405,7 +396,9 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
                 variant = _for_cached_start(variant)
             variants[n, cached] = variant
         rows = StrideNLP.bounded_rows(variants[n, cached], st.constraints, st.torque_limit_scale)
-        key = (n, cached, rows.tobytes(), st.perturbed_first_try)
+        # a stage whose effort weight is 0 evaluates no node group that it neither bounds nor weighs
+        effort_weighed = st.effort != 0.0
+        key = (n, cached, rows.tobytes(), st.perturbed_first_try, effort_weighed)
         if not held or held[0] != key:  # the caller holds no other instance when it asks
             if held:
                 # its NLP serves the next instance if that has the same grid and rows (an exact continuation:
@@ -415,7 +408,7 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
                 gc.collect()  # anything of the old one's in a reference cycle
             held[:] = [key, _instance(variants[n, cached], budget, report, rows,
                                       problem.settings.cached_start_mu_init if cached else 0.0,
-                                      st.perturbed_first_try)]
+                                      st.perturbed_first_try, effort_weighed)]
         return held[1]
 
     if not problem.settings.stages:

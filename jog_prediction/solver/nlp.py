@@ -57,10 +57,13 @@ class _NumpyFunction(ca.Callback):
     a strong reference back made each stage's NLP a reference cycle whose ~0.4 GB of functions and buffers
     waited for the cyclic collector (three solves in one process peaked at 1.27 GB instead of 1.04 GB)."""
 
-    def __init__(self, name: str, in_sp: list[ca.Sparsity], out_sp: list[ca.Sparsity], fn, in_names, out_names):
+    def __init__(self, name: str, in_sp: list[ca.Sparsity], out_sp: list[ca.Sparsity], fn, in_names, out_names,
+                 optional_outputs: tuple[int, ...] = ()):
         ca.Callback.__init__(self)
         self._in_sp, self._out_sp, self._method = in_sp, out_sp, weakref.WeakMethod(fn)
         self._in_names, self._out_names = in_names, out_names
+        # outputs that the method takes as None where the caller does not want them (it then skips them)
+        self._optional = frozenset(optional_outputs)
         self.construct(name, {})
 
     def _fn(self, *args):
@@ -93,9 +96,10 @@ class _NumpyFunction(ca.Callback):
     def eval_buffer(self, arg, res):
         ins = [np.frombuffer(a, dtype=float) if a is not None else np.zeros(sp.nnz())
                for a, sp in zip(arg, self._in_sp)]
-        # an output the caller does not want comes as None: compute into scratch space
-        outs = [np.frombuffer(r, dtype=float) if r is not None else np.empty(sp.nnz())
-                for r, sp in zip(res, self._out_sp)]
+        # an output the caller does not want comes as None: skipped where the method can, else computed into scratch
+        # space (IPOPT's CasADi interface asks for the gradient and the Jacobian alone, never f and g with them)
+        outs = [np.frombuffer(r, dtype=float) if r is not None else None if i in self._optional
+                else np.empty(sp.nnz()) for i, (r, sp) in enumerate(zip(res, self._out_sp))]
         self._fn(*ins, *outs)
         return 0
 
@@ -530,6 +534,7 @@ class StrideNLP:
             self._starget, self._svals = lookup[sr, sc], sym_H[sr, sc]
             assert np.all(self._starget >= 0)
         self._buffers = {}
+        self._cb: dict[bool, list] = {}
         self._derivative_cache: dict[int, tuple[np.ndarray, tuple[np.ndarray, ...]]] = {}
 
     def select_rows(self, rows: np.ndarray | None) -> None:
@@ -671,18 +676,21 @@ class StrideNLP:
         out[self.kept] = np.asarray(lam_g, dtype=float).ravel()
         return out
 
-    def _node_derivatives(self, gr: _Group, x: np.ndarray) -> tuple[np.ndarray, ...]:
+    def _node_derivatives(self, gr: _Group, x: np.ndarray, values: bool = True) -> tuple[np.ndarray | None, ...]:
         """(g, effort, node Jacobians, effort gradients[, torque Jacobians, normalised torques]) of a group's nodes
         at x. IPOPT asks
         for the objective gradient, the constraint Jacobian and then the Hessian at the same point; all three
-        use this one mapped Jacobian call (the objective gradient made its own before: 32 ms of its 34)."""
+        use this one mapped Jacobian call (the objective gradient made its own before: 32 ms of its 34).
+        ``values`` False: g and the effort (the value function's outputs) may come as None; IPOPT takes f and g
+        from the MX graph (``expressions``), not from the derivative functions, so they are computed on demand."""
         cached = self._derivative_cache.get(id(gr))
-        if cached is not None and np.array_equal(cached[0], x):
-            return cached[1]
-        args = gr.inputs(self.node_states(x, gr), x)
-        values = (*self._call(gr.f_val, *args), *self._call(gr.f_jac, *args))
-        self._derivative_cache[id(gr)] = (np.array(x, dtype=float, copy=True), values)
-        return values
+        if cached is None or not np.array_equal(cached[0], x):
+            args = gr.inputs(self.node_states(x, gr), x)
+            cached = [np.array(x, dtype=float, copy=True), None, tuple(self._call(gr.f_jac, *args))]
+            self._derivative_cache[id(gr)] = cached
+        if values and cached[1] is None:
+            cached[1] = tuple(self._call(gr.f_val, *gr.inputs(self.node_states(x, gr), x)))
+        return (*(cached[1] or (None, None)), *cached[2])
 
     def grad_f(self, x, p, out_f, out_grad):
         w1, w2 = float(p[0]), float(p[1])
@@ -697,12 +705,14 @@ class StrideNLP:
             for gr in self.groups:
                 if not np.any(gr.effort_weights):
                     continue
-                _, eff, _, geff = self._node_derivatives(gr, x)[:4]
-                f += w2 * float(eff @ gr.effort_weights)
+                _, eff, _, geff = self._node_derivatives(gr, x, values=out_f is not None)[:4]
+                if out_f is not None:
+                    f += w2 * float(eff @ gr.effort_weights)
                 geff = geff.reshape(gr.N, NZ + gr.nw) * gr.effort_weights[:, None]
                 grad[:self.n_ctrl_vars] += w2 * self._chain_vec(geff[:, :NZ].T, gr)
                 grad[gr.col_offset:gr.col_offset + gr.N * gr.nw] += w2 * geff[:, NZ:].reshape(-1)
-        out_f[:] = f
+        if out_f is not None:
+            out_f[:] = f
         out_grad[:] = grad
 
     def jac_g(self, x, p, out_g, out_jac):
@@ -712,7 +722,7 @@ class StrideNLP:
             if not gr.any_kept:
                 parts.append(np.zeros(gr.R * gr.N))
                 continue
-            G, _, J = self._node_derivatives(gr, x)[:3]
+            G, _, J = self._node_derivatives(gr, x, values=out_g is not None)[:3]
             J = J.reshape(gr.N, -1)
             # each (node, z nonzero, control point) product J * basis onto its NLP entry; the groups' rows differ,
             # so no other group's sum has touched these entries (scatter.bincount_rows's condition)
@@ -721,7 +731,8 @@ class StrideNLP:
                 nz[gr.wtarget] += J[:, gr.jz_n:].reshape(-1)  # one NLP entry per node entry
             parts.append(G)
         nz[self._jc_target] += self._jc_vals
-        out_g[:] = self._select(np.concatenate(parts + [self.Gc @ x]))
+        if out_g is not None:
+            out_g[:] = self._select(np.concatenate(parts + [self.Gc @ x]))
         if self.all_rows:
             out_jac[:] = nz
         else:
@@ -796,27 +807,57 @@ class StrideNLP:
         out_h[:] = nz
 
     # ---- CasADi wrappers --------------------------------------------------------------------------------
-    def casadi_functions(self):
-        sx = ca.Sparsity.dense(self.nx)
+    def casadi_functions(self, free_variable: bool = False):
+        """grad_f, jac_g and hess_lag as CasADi Functions for IPOPT. ``free_variable``: of x with one more entry,
+        last, that nothing depends on (solver/ipopt.py _with_free_variable says why): the gradient's entry an
+        explicit 0, the Jacobian's and Hessian's an empty column (their nonzeros the same). Callbacks of their own
+        rather than MX wrappers around these: through a wrapper IPOPT's CasADi interface asked the callbacks for
+        f and g as well, which it never wants (the gradient and the Jacobian come alone)."""
+        nx = self.nx + (1 if free_variable else 0)
+        sx = ca.Sparsity.dense(nx)
         sp = ca.Sparsity.dense(3)
         s1 = ca.Sparsity.dense(1)
         sg = ca.Sparsity.dense(self.ng)
-        self._cb = [
-            _NumpyFunction("nlp_grad_f", [sx, sp], [s1, sx], self.grad_f, ["x", "p"], ["f", "grad_f_x"]),
-            _NumpyFunction("nlp_jac_g", [sx, sp], [sg, self.jac_sp], self.jac_g, ["x", "p"], ["g", "jac_g_x"]),
-            _NumpyFunction("nlp_hess_l", [sx, sp, s1, sg], [self.hess_sp], self.hess_lag,
+        jac_sp, hess_sp = self.jac_sp, self.hess_sp
+        grad_f, jac_g, hess_lag, suffix = self.grad_f, self.jac_g, self.hess_lag, ""
+        if free_variable:
+            jac_sp, hess_sp = ca.horzcat(jac_sp, ca.Sparsity(self.ng, 1)), ca.diagcat(hess_sp, ca.Sparsity(1, 1))
+            grad_f, jac_g, hess_lag, suffix = self._grad_f_free, self._jac_g_free, self._hess_lag_free, "_free"
+        functions = [
+            _NumpyFunction("nlp_grad_f" + suffix, [sx, sp], [s1, sx], grad_f, ["x", "p"], ["f", "grad_f_x"], (0,)),
+            _NumpyFunction("nlp_jac_g" + suffix, [sx, sp], [sg, jac_sp], jac_g, ["x", "p"], ["g", "jac_g_x"], (0,)),
+            _NumpyFunction("nlp_hess_l" + suffix, [sx, sp, s1, sg], [hess_sp], hess_lag,
                            ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]),
         ]
-        return self._cb
+        self._cb[free_variable] = functions  # CasADi needs them while its solvers run
+        return functions
 
-    def expressions(self):
-        """x, p, f, g as MX, for IPOPT's function evaluations (line search) through the same node maps."""
+    def _grad_f_free(self, x, p, out_f, out_grad):
+        self.grad_f(x[:self.nx], p, out_f, out_grad[:self.nx])
+        out_grad[self.nx] = 0.0
+
+    def _jac_g_free(self, x, p, out_g, out_jac):
+        self.jac_g(x[:self.nx], p, out_g, out_jac)
+
+    def _hess_lag_free(self, x, p, lam_f, lam_g, out_h):
+        self.hess_lag(x[:self.nx], p, lam_f, lam_g, out_h)
+
+    def expressions(self, effort_weighed: bool = True):
+        """x, p, f, g as MX, for IPOPT's function evaluations (line search) through the same node maps.
+
+        ``effort_weighed`` False: for a stage whose effort weight p[1] is 0 (the kinematic one), f leaves the
+        effort out, and a group none of whose rows are selected is not evaluated at all: the kinematic stage
+        evaluated the 51 dynamic nodes' values at each trial point for rows it does not see and an effort that it
+        multiplied by 0. f (w0 f1 + 0 f2 before) and g are the same to the bit."""
         X = ca.MX.sym("x", self.nx)
         w = ca.MX.sym("w", 3)
         P = ca.reshape(X[:self.n_ctrl_vars], self.n, NDOF)
         gs, f2 = [], 0
         self._last_values = []  # the callbacks below and what they call (CasADi needs them while its solvers run)
         for gr in self.groups:
+            if not effort_weighed and not gr.any_kept:
+                gs.append(ca.MX(gr.R * gr.N, 1))  # left out by the row selection below
+                continue
             B0, B1, B2 = (ca.DM(gr.B[d]) for d in range(3))
             Zs = ca.vertcat(ca.mtimes(B0, P).T, ca.mtimes(B1, P).T, ca.mtimes(B2, P).T)
             args = [Zs]
@@ -837,7 +878,7 @@ class StrideNLP:
         g = ca.vertcat(*gs, ca.mtimes(_sparse_dm(self.Gc), X))
         if not self.all_rows:
             g = g[self.kept.tolist()]
-        f = w[0] * f1 + w[1] * f2
+        f = w[0] * f1 + w[1] * f2 if effort_weighed else w[0] * f1
         if self.sym_A is not None:
             f = f + w[2] * ca.sumsqr(ca.mtimes(_sparse_dm(self.sym_A), X[:self.n_ctrl_vars]) - ca.DM(self.sym_b))
         return X, w, f, g
