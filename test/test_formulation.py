@@ -379,6 +379,14 @@ def test_a_stage_sees_only_its_bounded_rows_with_the_same_derivatives(small_prob
     g_part, J_part = jp(x, p)
     assert np.array_equal(np.array(g_part).ravel(), np.array(g_full).ravel()[rows])
     assert np.array_equal(np.array(ca.densify(J_part)), np.array(ca.densify(J_full))[rows])
+    # a selection that keeps some of a lifted group's rows (the ground stage's): its Jacobian is assembled in the
+    # selected entries directly, each the full Jacobian's to the bit
+    some = StrideNLP.bounded_rows(small_problem, "contact_height,contact_velocity,unilateral,zmp")
+    ground = StrideNLP(small_problem, rows=some)
+    assert any(gr.nw and gr.any_kept and gr.wsource is not None for gr in ground.groups)
+    J_ground = ground.casadi_functions()[1](x, p)[1]
+    assert J_ground.nnz() < J_full.nnz()
+    assert np.array_equal(np.array(ca.densify(J_ground)), np.array(ca.densify(J_full))[some])
     assert np.allclose(np.array(ca.densify(hp(x, p, 0.7, lam))), np.array(ca.densify(hf(x, p, 0.7, lam_full))),
                        rtol=0, atol=1e-12 * float(np.max(np.abs(np.array(ca.densify(hf(x, p, 0.7, lam_full)))))))
     _, _, _, g_expr = part.expressions()

@@ -41,6 +41,7 @@ def test_each_kernel_sums_as_numpy_does(with_numpy):
     a = rng.normal(size=(rows, m + 3))
     w = rng.normal(size=(rows, m, c))
     target = rng.integers(0, size, size=w.size)  # repeated targets: the order of the sums shows
+    dropped = np.where(rng.random(w.size) < 0.3, -1, target)  # negative: terms of rows the NLP leaves out
     src = rng.normal(size=(rows, 60))
     src_index = rng.permutation(60)[:25]
     dst_index = rng.permutation(90)[:25]
@@ -53,6 +54,8 @@ def test_each_kernel_sums_as_numpy_does(with_numpy):
             with_numpy()
         o1 = np.zeros(size)
         scatter.bincount_rows(o1, target, a, w)
+        o4 = np.zeros(size)
+        scatter.bincount_rows(o4, dropped, a, w)
         o2 = np.zeros(size)
         scatter.bincount_gather(o2, gather_target, src.reshape(-1), source, weights)
         d1 = np.ones((rows, 90))
@@ -61,11 +64,13 @@ def test_each_kernel_sums_as_numpy_does(with_numpy):
         scatter.rows_scatter(d2, dst_index, src, src_index, add=False)
         d3 = np.ones((rows, 2, 90))[:, 1, :]  # rows of a larger array
         scatter.rows_scatter(d3, dst_index, src, src_index)
-        out.append((o1, o2, d1, d2, d3))
+        out.append((o1, o2, d1, d2, d3, o4))
     for u, v in zip(*out):
         _same_bits(u, v)
     # what numpy itself computes
     np.testing.assert_array_equal(out[0][0], np.bincount(target, (a[:, :m, None] * w).ravel(), size))
+    kept = dropped >= 0
+    np.testing.assert_array_equal(out[0][5], np.bincount(dropped[kept], (a[:, :m, None] * w).ravel()[kept], size))
     assert np.isnan(out[0][3][:, np.setdiff1d(np.arange(90), dst_index)]).all()
 
 

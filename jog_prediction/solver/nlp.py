@@ -446,13 +446,13 @@ class StrideNLP:
             size = gr.N * 4 * gr.L
             gmap = jmap[start:start + size].reshape(gr.N, 4, gr.L)
             # scatter target of node-Jacobian nonzero e of node k times basis jj: (N, nnz_e, 4)
-            gr.jtarget = gmap[:, :, gr.je_l].transpose(0, 2, 1).reshape(-1)
+            gr.jtarget_full = gmap[:, :, gr.je_l].transpose(0, 2, 1).reshape(-1)
             start += size
             size = gr.wrows.size
-            gr.wtarget = jmap[start:start + size]  # (N * nnz_w,), node-major like the node Jacobians
+            gr.wtarget_full = jmap[start:start + size]  # (N * nnz_w,), node-major like the node Jacobians
             start += size
-        self._jc_target = jmap[start:]
-        self._jc_vals = self.Gc[crr, ccc]
+        self._jc_target_full = jmap[start:]
+        self._jc_vals_full = self.Gc[crr, ccc]
         self._jnnz_full = jac_sp_full.nnz()
         self._jac_sp_full = jac_sp_full
         self.select_rows(selected)
@@ -548,7 +548,18 @@ class StrideNLP:
         self.ng = int(kept.size)
         self.all_rows = rows is None
         self.jac_sp, jsel = self._jac_sp_full.sub(kept.tolist(), list(range(self.nx)))
-        self._jsel = np.asarray(jsel, dtype=np.int64)
+        # The scatter targets in the selected Jacobian's nonzeros, -1 for an entry of a row left out: the Jacobian
+        # is assembled into IPOPT's buffer directly (a gather of the selected entries from the full one took ~1 ms a
+        # call), each selected entry the same sum in the same order as before.
+        position = np.full(self._jnnz_full, -1, dtype=np.int64)
+        position[np.asarray(jsel, dtype=np.int64)] = np.arange(len(jsel))
+        for gr in self.groups:
+            gr.jtarget = position[gr.jtarget_full]
+            wtarget = position[gr.wtarget_full]
+            kept_w = wtarget >= 0
+            gr.wtarget, gr.wsource = wtarget[kept_w], None if kept_w.all() else np.flatnonzero(kept_w)
+        jc_target = position[self._jc_target_full]
+        self._jc_target, self._jc_vals = jc_target[jc_target >= 0], self._jc_vals_full[jc_target >= 0]
         for gr in self.groups:  # a group none of whose rows are selected needs no Jacobian
             gr.any_kept = bool(np.any((kept >= gr.row_offset) & (kept < gr.row_offset + gr.R * gr.N)))
             # without its defining rows a lifted block means nothing: the solver holds it fixed
@@ -716,7 +727,8 @@ class StrideNLP:
         out_grad[:] = grad
 
     def jac_g(self, x, p, out_g, out_jac):
-        nz = np.zeros(self._jnnz_full)
+        nz = out_jac  # the selected rows' entries (select_rows)
+        nz[:] = 0.0
         parts = []
         for gr in self.groups:
             if not gr.any_kept:
@@ -728,15 +740,12 @@ class StrideNLP:
             # so no other group's sum has touched these entries (scatter.bincount_rows's condition)
             scatter.bincount_rows(nz, gr.jtarget, J, gr.jz_basis)
             if gr.nw:
-                nz[gr.wtarget] += J[:, gr.jz_n:].reshape(-1)  # one NLP entry per node entry
+                w_part = J[:, gr.jz_n:].reshape(-1)
+                nz[gr.wtarget] += w_part if gr.wsource is None else w_part[gr.wsource]  # one entry per node entry
             parts.append(G)
         nz[self._jc_target] += self._jc_vals
         if out_g is not None:
             out_g[:] = self._select(np.concatenate(parts + [self.Gc @ x]))
-        if self.all_rows:
-            out_jac[:] = nz
-        else:
-            np.take(nz, self._jsel, out=out_jac)
 
     def hess_lag(self, x, p, lam_f, lam_g, out_h):
         w1, w2 = float(p[0]), float(p[1])

@@ -27,7 +27,8 @@ FLAGS = ("-O2", "-ffp-contract=off")
 _SOURCE = r"""
 #include <stdint.h>
 
-/* out[target[i]] += a[k * lda + e] * w[i], i = (k * m + e) * c + j, in the order of i */
+/* out[target[i]] += a[k * lda + e] * w[i], i = (k * m + e) * c + j, in the order of i; a negative target: no
+   entry (a row the NLP leaves out) */
 void bincount_rows(int64_t n_rows, int64_t m, int64_t c, const double *a, int64_t lda, const double *w,
                    const int64_t *target, double *out) {
     int64_t i = 0;
@@ -36,8 +37,10 @@ void bincount_rows(int64_t n_rows, int64_t m, int64_t c, const double *a, int64_
         for (int64_t e = 0; e < m; ++e) {
             const double v = ak[e];
             for (int64_t j = 0; j < c; ++j, ++i) {
+                const int64_t t = target[i];
+                if (t < 0) continue;
                 const double p = v * w[i];
-                out[target[i]] += p;
+                out[t] += p;
             }
         }
     }
@@ -117,13 +120,17 @@ def _check(a: np.ndarray, dtype, name: str) -> None:
 def bincount_rows(out: np.ndarray, target: np.ndarray, a: np.ndarray, w: np.ndarray) -> None:
     """``out += np.bincount(target, (a[:, :m, None] * w).ravel(), out.size)`` without the temporaries, for ``a``
     (rows, >= m) and ``w`` (rows, m, c), in np.bincount's order onto ``out`` (whose entries at ``target`` no
-    other sum has touched yet: then the two agree to the bit)."""
+    other sum has touched yet: then the two agree to the bit). A term whose target is negative is left out."""
     rows, m, c = w.shape
     if a.ndim != 2 or a.shape[0] != rows or a.shape[1] < m or target.size != w.size:
         raise ValueError("bincount_rows: a is (rows, >= m), w (rows, m, c) and target w's size")
     lib = _library()
     if lib is None or a.strides[1] != a.itemsize:
-        out += np.bincount(target, weights=(a[:, :m, None] * w).reshape(-1), minlength=out.size)
+        terms = (a[:, :m, None] * w).reshape(-1)
+        kept = target >= 0
+        if not kept.all():
+            target, terms = target[kept], terms[kept]
+        out += np.bincount(target, weights=terms, minlength=out.size)
         return
     for arr, dt, name in ((w, np.float64, "w"), (target, np.int64, "target"), (out, np.float64, "out")):
         _check(arr, dt, name)
