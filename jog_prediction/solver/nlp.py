@@ -535,7 +535,8 @@ class StrideNLP:
             assert np.all(self._starget >= 0)
         self._buffers = {}
         self._cb: dict[bool, list] = {}
-        self._derivative_cache: dict[int, tuple[np.ndarray, tuple[np.ndarray, ...]]] = {}
+        # id(group) -> [x, the value function's outputs or None until asked for, the Jacobian function's outputs]
+        self._derivative_cache: dict[int, list] = {}
 
     def select_rows(self, rows: np.ndarray | None) -> None:
         """Serve the rows ``rows`` (None: every row) from now on: what depends on them (the Jacobian's pattern, the
