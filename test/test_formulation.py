@@ -232,7 +232,7 @@ def test_the_gradient_and_jacobian_callbacks_skip_the_f_and_g_that_ipopt_does_no
         grad_f.eval_buffer([memoryview(x), memoryview(p)], [f if f is None else memoryview(f), memoryview(grad)])
         jac_g.eval_buffer([memoryview(x), memoryview(p)], [g if g is None else memoryview(g), memoryview(jac)])
         values = [f for f in called if any(f is gr.f_val for gr in nlp.groups)]
-        assert (len(values) == len(nlp.groups)) if wanted else not values
+        assert bool(values) == wanted  # the value functions run only where f or g is asked for
         results[wanted] = grad, jac
     assert np.array_equal(results[True][0], results[False][0])
     assert np.array_equal(results[True][1], results[False][1])

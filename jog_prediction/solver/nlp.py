@@ -554,14 +554,14 @@ class StrideNLP:
         # call), each selected entry the same sum in the same order as before.
         position = np.full(self._jnnz_full, -1, dtype=np.int64)
         position[np.asarray(jsel, dtype=np.int64)] = np.arange(len(jsel))
+        jc_target = position[self._jc_target_full]
+        self._jc_target, self._jc_vals = jc_target[jc_target >= 0], self._jc_vals_full[jc_target >= 0]
         for gr in self.groups:
             gr.jtarget = position[gr.jtarget_full]
             wtarget = position[gr.wtarget_full]
             kept_w = wtarget >= 0
             gr.wtarget, gr.wsource = wtarget[kept_w], None if kept_w.all() else np.flatnonzero(kept_w)
-        jc_target = position[self._jc_target_full]
-        self._jc_target, self._jc_vals = jc_target[jc_target >= 0], self._jc_vals_full[jc_target >= 0]
-        for gr in self.groups:  # a group none of whose rows are selected needs no Jacobian
+            # a group none of whose rows are selected needs no Jacobian
             gr.any_kept = bool(np.any((kept >= gr.row_offset) & (kept < gr.row_offset + gr.R * gr.N)))
             # without its defining rows a lifted block means nothing: the solver holds it fixed
             gr.lift_free = np.ones(gr.nw, dtype=bool)
@@ -730,23 +730,19 @@ class StrideNLP:
     def jac_g(self, x, p, out_g, out_jac):
         nz = out_jac  # the selected rows' entries (select_rows)
         nz[:] = 0.0
-        parts = []
         for gr in self.groups:
             if not gr.any_kept:
-                parts.append(np.zeros(gr.R * gr.N))
                 continue
-            G, _, J = self._node_derivatives(gr, x, values=out_g is not None)[:3]
-            J = J.reshape(gr.N, -1)
+            J = self._node_derivatives(gr, x, values=False)[2].reshape(gr.N, -1)
             # each (node, z nonzero, control point) product J * basis onto its NLP entry; the groups' rows differ,
             # so no other group's sum has touched these entries (scatter.bincount_rows's condition)
             scatter.bincount_rows(nz, gr.jtarget, J, gr.jz_basis)
             if gr.nw:
                 w_part = J[:, gr.jz_n:].reshape(-1)
                 nz[gr.wtarget] += w_part if gr.wsource is None else w_part[gr.wsource]  # one entry per node entry
-            parts.append(G)
         nz[self._jc_target] += self._jc_vals
-        if out_g is not None:
-            out_g[:] = self._select(np.concatenate(parts + [self.Gc @ x]))
+        if out_g is not None:  # IPOPT never asks (its g comes from the MX graph); a direct caller may
+            out_g[:] = self.g_value(x)
 
     def hess_lag(self, x, p, lam_f, lam_g, out_h):
         w1, w2 = float(p[0]), float(p[1])
