@@ -209,17 +209,7 @@ stages:
   # 146 -> 96 but the ground stage then took 81 iterations from its solution instead of 64 + 4; with it in the
   # ground stage (which needs none in a third of its iterations, where its steps are then undamped Newton steps)
   # that stage took 139 iterations (docs/formulation.md, "Speed (session 27)").
-  # working_set_margin: where this stage starts from a solution (a cached start of a near task, a between-node
-  # refinement), its torque_static rows more than this inside their bounds there (normalised torques: |tau| / limit
-  # below 0.35) are left out of IPOPT's problem and checked at its solution; rows broken there are put back and the
-  # stage goes on (solver/working_set.py). They are 1,600 of the 2,407 rows at the unloaded solution and 91 Jacobian
-  # entries each: an iteration of the re-plans cost 10-12 % less (load +10 %: 27 iterations, 5.3-6.3 s against 29,
-  # 7.5 s). Not from the ground stage's solution: the stride then took 99 + 36 + 5 iterations in this stage instead
-  # of 73 + 17 (7 left-out rows broken). Nor from a start mapped from another speed: 107 + 9 + 13 against 112 + 10,
-  # no faster. Assumption: 0.6 (with 0.3 the load re-plan broke rows left out by 0.04; session 31,
-  # docs/formulation.md "Speed (session 31)").
-  - {name: tracking+effort, tracking: 0.5, effort: 0.5, constraints: all, nodes: 51, perturbed_first_try: true,
-     working_set_margin: 0.6}
+  - {name: tracking+effort, tracking: 0.5, effort: 0.5, constraints: all, nodes: 51, perturbed_first_try: true}
 
 # The one-step formulation (thesis ch. 3; formulation/step.py, docs/formulation.md "The one-step formulation"):
 # the left step is solved first, then the right step joined to it. The control points and nodes of a step

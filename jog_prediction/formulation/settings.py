@@ -23,11 +23,6 @@ class StageSettings:
     # IPOPT's first factorisation of each iteration carries a Hessian perturbation (its last one, decreased)
     # instead of none (solver/ipopt.py, _with_free_variable; config/solver.yaml says where and why)
     perturbed_first_try: bool = False
-    # > 0: the torque rows more than this inside their bounds at the stage's start are left out of IPOPT's problem
-    # and checked at its solution (solver/working_set.py; config/solver.yaml says where and why); 0: every row.
-    # Not in the repr, which the solution cache's keys hash (solver/solution_cache.py): it changes how a stage
-    # runs, not the problem it solves, and a stored solution serves either way.
-    working_set_margin: float = dataclasses.field(default=0.0, repr=False)
 
 
 @dataclass(frozen=True)
@@ -145,12 +140,9 @@ class FormulationSettings:
             out = tuple(StageSettings(str(s["name"]), float(s["tracking"]), float(s["effort"]),
                                       str(s.get("constraints", "all")), float(s.get("torque_limit_scale", 1.0)),
                                       int(s["nodes"]) if s.get("nodes") is not None else None,
-                                      float(s.get("symmetry", 0.0)), _flag(s, "perturbed_first_try"),
-                                      _number(s, "working_set_margin", 0.0))
+                                      float(s.get("symmetry", 0.0)), _flag(s, "perturbed_first_try"))
                         for s in entries or [])
             for st in out:
-                if not st.working_set_margin >= 0.0:
-                    raise ValueError(f"config/solver.yaml: stage {st.name}: working_set_margin must be >= 0")
                 if not st.torque_limit_scale >= 1.0:
                     raise ValueError(f"config/solver.yaml: stage {st.name}: torque_limit_scale must be >= 1")
                 if not st.symmetry >= 0.0:
@@ -311,13 +303,6 @@ class FormulationSettings:
 def _hashable(mapping: dict[str, Any]) -> dict[str, Any]:
     """YAML lists as tuples (settings are frozen and hashed: the node functions are kept per settings)."""
     return {k: tuple(v) if isinstance(v, list) else v for k, v in mapping.items()}
-
-
-def _number(stage: Mapping[str, Any], key: str, default: float) -> float:
-    value = stage.get(key, default)
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"config/solver.yaml: stage {stage.get('name')}: {key} must be a number, got {value!r}")
-    return float(value)
 
 
 def _flag(stage: Mapping[str, Any], key: str) -> bool:

@@ -26,7 +26,6 @@ from .heap import retained_heap
 from .mumps_blas import use_fast_blas
 from .nlp import StrideNLP, node_compile_flags
 from .solution_cache import WarmStart, structure_key
-from .working_set import WorkingSet, slack
 
 
 @dataclass(frozen=True)
@@ -219,12 +218,8 @@ def _with_free_variable(X, w, f, g, nlp: StrideNLP):
 
 def _instance(problem: StrideProblem, budget: float, report, rows: np.ndarray | None = None,
               near_mu_init: float = 0.0, perturbed_first_try: bool = False,
-              effort_weighed: bool = True, nlp: StrideNLP | None = None) -> _Instance:
-    """``nlp``: one of ``problem``'s, to serve ``rows`` (a working set's, which it was built to screen)."""
-    if nlp is not None:
-        nlp.select_rows(rows)
-    else:
-        nlp = _kept_nlp(problem, rows) or StrideNLP(problem, rows=rows)
+              effort_weighed: bool = True) -> _Instance:
+    nlp = _kept_nlp(problem, rows) or StrideNLP(problem, rows=rows)
     X, w, f, g = nlp.expressions(effort_weighed)
     lbg, ubg = nlp.bounds()
     opts = {f"ipopt.{k}": v for k, v in problem.settings.ipopt}
@@ -389,9 +384,9 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
     # stride peaked at 1.58 GB with the exact continuations' instances beside the stages', 0.98 GB without them)
     held: list = []
 
-    def variant_for(st, cached: bool = False) -> StrideProblem:
-        """The problem a stage solves: on its time grid; ``cached``: for a start from a cached solution (its own
-        effort Hessian and iteration limit)."""
+    def instance_for(st, cached: bool = False) -> _Instance:
+        """The solver for a stage: its time grid, and only the rows it bounds; ``cached``: for a start from a
+        cached solution (its own effort Hessian and iteration limit)."""
         n = int(st.nodes or problem.settings.nodes)
         if (n, cached) not in variants:
             variant = problem if n == problem.settings.nodes else with_nodes(problem, n)
@@ -400,88 +395,29 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
             if cached:
                 variant = _for_cached_start(variant)
             variants[n, cached] = variant
-        return variants[n, cached]
-
-    def release() -> None:
-        """Let the held instance go (its NLP kept for the next one: _keep_nlp)."""
-        if held:
-            # its NLP serves the next instance if that has the same grid and rows (an exact continuation:
-            # building it again took 0.45-0.61 s of the stride's set-up); _instance drops it otherwise
-            _keep_nlp(held[1].nlp)
-            held.clear()
-            gc.collect()  # anything of the old one's in a reference cycle
-
-    def grid_nlp(st, cached: bool = False) -> StrideNLP:
-        """An NLP on a stage's grid serving the rows it bounds, with no instance (the held one let go): the kept
-        one if it serves the grid (_kept_nlp); the caller keeps it or passes it on."""
-        variant = variant_for(st, cached)
-        rows = StrideNLP.bounded_rows(variant, st.constraints, st.torque_limit_scale)
-        release()
-        return _kept_nlp(variant, rows) or StrideNLP(variant, rows=rows)
-
-    def stage_instance(st, x_start: np.ndarray, start_full: WarmStart | None) -> tuple[_Instance, WorkingSet | None]:
-        """A stage's instance, and its working set if it has one (``working_set_margin``), screened at its start:
-        the control points ``x_start`` (their w lifted), or ``start_full``'s full variables."""
-        cached = start_full is not None
-        if st.working_set_margin <= 0.0 or not (cached or refine is not None):
-            return instance_for(st, cached), None
-        variant = variant_for(st, cached)
-        on_grid = grid_nlp(st, cached)
-        lb, ub = StrideNLP.full_bounds(variant, st.constraints, st.torque_limit_scale)
-        g = on_grid.g_full(start_full.x if cached else on_grid.lift(x_start))
-        ws = WorkingSet.screen(StrideNLP.bounded_rows(variant, st.constraints, st.torque_limit_scale),
-                               on_grid.row_blocks(), g, lb, ub, st.working_set_margin)
-        return instance_for(st, cached, ws.kept, on_grid), ws
-
-    def instance_for(st, cached: bool = False, rows: np.ndarray | None = None,
-                     nlp: StrideNLP | None = None) -> _Instance:
-        """The solver for a stage: its time grid, and only the rows it bounds (or ``rows``: a working set's, served
-        by ``nlp`` if given); ``cached``: for a start from a cached solution."""
-        n = int(st.nodes or problem.settings.nodes)
-        variant = variant_for(st, cached)
-        if rows is None:
-            rows = StrideNLP.bounded_rows(variant, st.constraints, st.torque_limit_scale)
+        rows = StrideNLP.bounded_rows(variants[n, cached], st.constraints, st.torque_limit_scale)
         # a stage whose effort weight is 0 evaluates no node group that it neither bounds nor weighs
         effort_weighed = st.effort != 0.0
         key = (n, cached, rows.tobytes(), st.perturbed_first_try, effort_weighed)
         if not held or held[0] != key:  # the caller holds no other instance when it asks
-            release()
-            held[:] = [key, _instance(variant, budget, report, rows,
+            if held:
+                # its NLP serves the next instance if that has the same grid and rows (an exact continuation:
+                # building it again took 0.45-0.61 s of the stride's set-up); _instance drops it otherwise
+                _keep_nlp(held[1].nlp)
+                held.clear()
+                gc.collect()  # anything of the old one's in a reference cycle
+            held[:] = [key, _instance(variants[n, cached], budget, report, rows,
                                       problem.settings.cached_start_mu_init if cached else 0.0,
-                                      st.perturbed_first_try, effort_weighed, nlp)]
+                                      st.perturbed_first_try, effort_weighed)]
         return held[1]
-
-    def resume(st, name: str, rows: np.ndarray | None, point: tuple, stage_weights: dict):
-        """Go on with stage ``st`` from its last primal-dual point ``point`` (x, lam_x, lam_g full, lbx, ubx,
-        weights) with the cached start's solver (its exact Hessian and small barrier parameter) on ``rows`` (None:
-        every row it bounds); the run is appended to ``stages`` as ``name``. Returns (instance, IPOPT's solution,
-        status, row violation)."""
-        x_full, lam_x, lam_g_full, lbx, ubx, weights = point
-        inst = instance_for(st, cached=True, rows=rows)
-        state["stage"] = name
-        inst.callback.iteration = 0
-        lbg, ubg = inst.nlp.bounds(st.constraints, st.torque_limit_scale)
-        inst.callback.lbg, inst.callback.ubg = lbg, ubg
-        t1 = time.perf_counter()
-        run = inst.near
-        sol = run(x0=x_full, p=list(weights), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, lam_x0=lam_x,
-                  lam_g0=lam_g_full[inst.nlp.kept])
-        stats = run.stats()
-        gval = np.array(sol["g"]).ravel()
-        viol = float(np.max(np.concatenate([[0.0], lbg - gval, gval - ubg])))
-        status = str(stats.get("return_status", "unknown"))
-        stages.append(SolveStage(name, stage_weights, status in _SUCCESS, status, int(stats.get("iter_count", 0)),
-                                 time.perf_counter() - t1, float(sol["f"]), viol))
-        return inst, sol, status, viol
 
     if not problem.settings.stages:
         raise ValueError("the solver settings list no stages")
     stage_list = tuple(problem.settings.stages)
     start: WarmStart | None = None
     if warm is not None:
-        last = grid_nlp(stage_list[-1], cached=True)
-        _keep_nlp(last)  # for the stage's instance below
-        if (warm.x.size, warm.lam_x.size, warm.lam_g.size) == (last.nx, last.nx, last.ng_full):
+        last = instance_for(stage_list[-1], cached=True)
+        if (warm.x.size, warm.lam_x.size, warm.lam_g.size) == (last.nlp.nx, last.nlp.nx, last.nlp.ng_full):
             suffix = (FROM_CACHE if not warm.origin else f" (from the cached solution with {warm.origin})" if warm.stored
                       else f" (from the solution with {warm.origin}, solved first)")
             stage_list = (dataclasses.replace(stage_list[-1], name=stage_list[-1].name + suffix),)
@@ -495,14 +431,9 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
         if refine.start is not None:
             n_last = int(stage_list[-1].nodes or problem.settings.nodes)
             src = problem if n_last == problem.settings.nodes else with_nodes(problem, n_last)
-            on_grid = grid_nlp(stage_list[-1], cached=True)
-            start = carry_to_grid(with_extra_nodes(src, refine.start_times_s), refine.start, on_grid)
-            _keep_nlp(on_grid)
-            on_grid = None
-    x = problem.x0.copy()
-    if refine is not None or mapped is not None:
-        x = np.asarray((refine or mapped).x, dtype=float).copy()
-    first = stage_instance(stage_list[0], x, start)
+            start = carry_to_grid(with_extra_nodes(src, refine.start_times_s), refine.start,
+                                  instance_for(stage_list[-1], cached=True).nlp)
+    inst = instance_for(stage_list[0], cached=start is not None)
     # a stage at max_iter or stalled goes on with the cached start's Hessian (below); a cached start has it already
     can_continue = start is None and problem.settings.effort_hessian != problem.settings.cached_start_effort_hessian
     setup_s = time.perf_counter() - t_setup
@@ -511,6 +442,9 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
     t_start = time.perf_counter()
     state["t0"] = t_start
 
+    x = problem.x0.copy()
+    if refine is not None or mapped is not None:
+        x = np.asarray((refine or mapped).x, dtype=float).copy()
     start_violation, start_mu = float("nan"), 0.0
     lam_x = np.zeros_like(x)
     lam_g_full = np.zeros(0)
@@ -520,9 +454,6 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
     stage_x: list[np.ndarray] = []
     completed = 0  # stages that converged (a stage continued with the exact Hessian counts once)
     message = ""
-    ws: WorkingSet | None = None
-    # a working set's rows left out hold at a stage's solution to the tolerance IPOPT holds the others to
-    tolerance = float(dict(problem.settings.ipopt).get("constr_viol_tol", 1e-4))
     for k, st in enumerate(stage_list):
         remaining = budget - (time.perf_counter() - t_start)
         if remaining <= 0:
@@ -531,8 +462,7 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
         state["stage"] = st.name
         t_inst = time.perf_counter()
         inst = nlp = run = cb = None  # the previous stage's instance goes (instance_for)
-        inst, ws = first if k == 0 else stage_instance(st, x, start)
-        first = None
+        inst = instance_for(st, cached=start is not None)
         setup_s += time.perf_counter() - t_inst
         cb = inst.callback
         cb.iteration = 0
@@ -580,7 +510,10 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
         sol = run(**args)
         state["watch"] = None
         stats = run.stats()
-        x_full, x, lam_x, lam_g_full = _primal_dual(sol, nlp)
+        x_full = np.array(sol["x"]).ravel()
+        x = x_full[:nlp.n_ctrl_vars].copy()
+        lam_x = np.array(sol["lam_x"]).ravel()
+        lam_g_full = nlp.full_multipliers(np.array(sol["lam_g"]).ravel())
         stage_x.append(x.copy())
         gval = np.array(sol["g"]).ravel()
         viol = float(np.max(np.concatenate([[0.0], lbg_s - gval, gval - ubg_s])))
@@ -606,32 +539,28 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
             # it reached with 1e-5 in 14 more iterations, and the re-solve from the stored solution, which starts
             # at 1e-5, would then move on from it.
             inst = nlp = run = cb = None
-            inst, sol, status, viol = resume(st, st.name + EXACT_CONTINUATION, None if ws is None else ws.kept,
-                                             (x_full, lam_x, lam_g_full, lbx, ubx, weights), stage_weights)
+            inst = instance_for(st, cached=True)
             nlp = inst.nlp
-            x_full, x, lam_x, lam_g_full = _primal_dual(sol, nlp)
+            name = st.name + EXACT_CONTINUATION
+            state["stage"] = name
+            inst.callback.iteration = 0
+            inst.callback.lbg, inst.callback.ubg = lbg_s, ubg_s
+            t1 = time.perf_counter()
+            run = inst.near
+            sol = run(x0=x_full, p=list(weights), lbx=lbx, ubx=ubx, lbg=lbg_s, ubg=ubg_s, lam_x0=lam_x,
+                      lam_g0=lam_g_full[nlp.kept])
+            stats = run.stats()
+            x_full = np.array(sol["x"]).ravel()
+            x = x_full[:nlp.n_ctrl_vars].copy()
+            lam_x = np.array(sol["lam_x"]).ravel()
+            lam_g_full = nlp.full_multipliers(np.array(sol["lam_g"]).ravel())
             stage_x[-1] = x.copy()
+            gval = np.array(sol["g"]).ravel()
+            viol = float(np.max(np.concatenate([[0.0], lbg_s - gval, gval - ubg_s])))
+            status = str(stats.get("return_status", "unknown"))
             ok = status in _SUCCESS
-        while ws is not None:
-            # the rows left out: held at the solution, or put back and the stage resumed from its primal-dual point
-            lb_all, ub_all = StrideNLP.full_bounds(inst.problem, st.constraints, st.torque_limit_scale)
-            g_all = nlp.g_full(x_full)
-            viol = max(viol, float(max(0.0, -np.min(slack(g_all[ws.rows], lb_all[ws.rows], ub_all[ws.rows]),
-                                                    initial=0.0))))
-            stages[-1] = dataclasses.replace(stages[-1], constraint_violation=viol)
-            broken = ws.broken(g_all, lb_all, ub_all, tolerance)
-            if not ok or not broken.size or state.get("timed_out") or state.get("cancelled"):
-                break
-            before = ws.left_out.size
-            ws = ws.put_back(g_all, lb_all, ub_all, st.working_set_margin)
-            inst = nlp = run = cb = None
-            inst, sol, status, viol = resume(
-                st, st.name + f" ({before - ws.left_out.size} rows put back, {broken.size} of them broken)", ws.kept,
-                (x_full, lam_x, lam_g_full, lbx, ubx, weights), stage_weights)
-            nlp = inst.nlp
-            x_full, x, lam_x, lam_g_full = _primal_dual(sol, nlp)
-            stage_x[-1] = x.copy()
-            ok = status in _SUCCESS
+            stages.append(SolveStage(name, stage_weights, ok, status, int(stats.get("iter_count", 0)),
+                                     time.perf_counter() - t1, float(sol["f"]), viol))
         if ok:
             completed += 1
         if (not ok and (start is not None or mapped is not None) and refine is None
@@ -670,12 +599,11 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
         wall_time_s=time.perf_counter() - t_setup,
         stages=tuple(stages),
         n_variables=int(problem.n_variables),
-        n_constraints=inst.ng if ws is None else int(ws.rows.size),  # the last stage's rows, left out or not
+        n_constraints=inst.ng,
         # compile_s: the one-time compile of node functions not on disk yet, within setup_s (solver/nlp.py)
         extra={"setup_s": setup_s, "compile_s": compile_seconds() - compiled_before,
                "nodes": int(len(inst.problem.node_times)), "nlp_variables": int(inst.nlp.nx),
                "cached_start": "used" if start is not None or mapped is not None else "none",
-               **({"working_set_left_out": int(ws.left_out.size)} if ws is not None else {}),
                **({"cached_start_mapped_from": mapped.origin} if mapped is not None else {}),
                **({"cached_start_violation": start_violation,
                    "cached_start_mu_init": start_mu or dict(problem.settings.ipopt_warm_start).get("mu_init", 0.1)}
@@ -690,13 +618,6 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
     final = WarmStart(x_full, lam_x, lam_g_full) if success else None
     _keep_nlp(inst.nlp)
     return StrideSolution(x, summary, tuple(stage_x), final)
-
-
-def _primal_dual(sol: dict, nlp: StrideNLP) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(x, the control points, lam_x, lam_g in the full constraint vector) of an IPOPT solution of ``nlp``."""
-    x_full = np.array(sol["x"]).ravel()
-    return (x_full, x_full[:nlp.n_ctrl_vars].copy(), np.array(sol["lam_x"]).ravel(),
-            nlp.full_multipliers(np.array(sol["lam_g"]).ravel()))
 
 
 def sample_motion(problem: StrideProblem, x: np.ndarray, summary: SolveSummary, task_id: str,

@@ -673,19 +673,9 @@ class StrideNLP:
         return float(r @ r)
 
     def g_value(self, x) -> np.ndarray:
-        return self._select(self.g_full(x))
-
-    def g_full(self, x) -> np.ndarray:
-        """Every row's value at x, selected or not (a working set checks the rows it left out: solver/ipopt.py)."""
         x = self._full(x)
         parts = [self._call(gr.f_val, *gr.inputs(self.node_states(x, gr), x))[0] for gr in self.groups]
-        return np.concatenate(parts + [self.Gc @ x])
-
-    def row_blocks(self) -> np.ndarray:
-        """The block name of each row of the full constraint vector (the linear rows: "linear")."""
-        names = [np.tile(np.repeat([b for b, _ in gr.group.rows.blocks], [k for _, k in gr.group.rows.blocks]), gr.N)
-                 for gr in self.groups]
-        return np.concatenate(names + [np.full(self.nc, "linear")])
+        return self._select(np.concatenate(parts + [self.Gc @ x]))
 
     def _select(self, g_full: np.ndarray) -> np.ndarray:
         return g_full if self.all_rows else g_full[self.kept]
