@@ -174,6 +174,17 @@ formulation:
   # iterations, 1e-3 63 and 69 (session 14: docs/formulation.md "Speed (session 14)"; bench/replan.py times it).
   cached_start_mu_init: 1.0e-5
   cached_start_near_violation: 0.25
+  # Near a solution (a cached start, a between-node refinement, an exact continuation) the Hessian of the last stage
+  # needs IPOPT's perturbation at nearly every iteration, 1e-5 to 1e-2 in size: with the default decrease factor
+  # (perturb_dec_fact 1/3) each iteration's first try with a third of the last one often failed and the perturbation
+  # went up again, a factorisation wasted each time. With 0.9, 12 re-plans from the same two stored solutions
+  # (backpack -10 / -5 / +5 / +10 / +15 / +20 %, strength x 0.9 / 1.1, a 1 / 2 / 3 kg hand load, the 40 lb stride
+  # with a 1 kg one; one run each, alternated with and without) took 88.3 s of solve against 109.6 s and 345
+  # iterations against 383 (backpack +10 %: 12 against 29, 3.1 against 7.4 s; the worst, a 2 kg hand load: 54
+  # against 48; all passed the audit). The stride from the reference: 225 iterations against 223 (its exact
+  # continuations). A start mapped from another speed runs the warm solver, without it (with it: 145 iterations
+  # against 122). Session 31, docs/formulation.md "Speed (session 31)"; assumption: 0.9 (not tuned further).
+  cached_start_perturb_dec_fact: 0.9
   # The rows hold at the nodes; the audit checks every 5 ms sample. Where a converged stride's audit finds a limit
   # exceeded between the nodes, the last stage is solved again from that solution with a dynamic node added at
   # each failing check's worst sample, at most this many times (pipeline.predict). The 2.2 m/s stride's right

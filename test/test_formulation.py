@@ -1217,6 +1217,12 @@ def test_a_start_from_a_cached_solution_uses_its_own_effort_hessian_and_iteratio
     assert limit == min(settings.cached_start_max_iter, dict(gn.settings.ipopt)["max_iter"])
     capped = _for_cached_start(dataclasses.replace(gn, settings=dataclasses.replace(gn.settings, cached_start_max_iter=7)))
     assert dict(capped.settings.ipopt)["max_iter"] == 7
+    # IPOPT's Hessian perturbation decreases slowly there; the staged solve keeps IPOPT's default (1/3)
+    assert settings.cached_start_perturb_dec_fact == 0.9
+    assert dict(cached.settings.ipopt)["perturb_dec_fact"] == 0.9 and "perturb_dec_fact" not in dict(gn.settings.ipopt)
+    default = _for_cached_start(dataclasses.replace(gn, settings=dataclasses.replace(
+        gn.settings, cached_start_perturb_dec_fact=0.0)))
+    assert "perturb_dec_fact" not in dict(default.settings.ipopt)
     # the rest of the problem is the same: the cached point fits it
     assert StrideNLP(cached).nx == StrideNLP(gn).nx and cached.x0 is gn.x0
     # the dynamic group's effort curvature: J'J alone for the staged solve, with the torques' second derivatives for
@@ -1230,7 +1236,8 @@ def test_a_start_from_a_cached_solution_uses_its_own_effort_hessian_and_iteratio
                             ("cached_start_max_iter", 0, "cached_start_max_iter"),
                             ("cached_start_max_iter", 2.5, "cached_start_max_iter"),
                             ("cached_start_mu_init", "1e-5", "write 1.0e-5"),
-                            ("cached_start_near_violation", -0.1, "cached_start_near_violation")):
+                            ("cached_start_near_violation", -0.1, "cached_start_near_violation"),
+                            ("cached_start_perturb_dec_fact", 1.0, "cached_start_perturb_dec_fact")):
         cfg["formulation"][key] = bad
         path = tmp_path / "solver.yaml"
         path.write_text(yaml.safe_dump(cfg))

@@ -36,7 +36,7 @@ def test_the_key_follows_the_problem_not_the_time_limit(base):
     # nor the options of a start from the cache (solver/ipopt.py _for_cached_start): the same NLP
     assert problem_key(dataclasses.replace(base, settings=dataclasses.replace(
         base.settings, cached_start_max_iter=7, cached_start_effort_hessian="gauss_newton", cached_start_mu_init=1e-2,
-        cached_start_near_violation=0.5))) == problem_key(base)
+        cached_start_near_violation=0.5, cached_start_perturb_dec_fact=0.5))) == problem_key(base)
     others = [_problem(backpack_kg=18.14), _problem(speed_mps=2.2), _problem(nodes=5),
               dataclasses.replace(base, settings=dataclasses.replace(base.settings,
                                                                      torque_margin=base.settings.torque_margin + 0.02))]

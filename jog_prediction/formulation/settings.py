@@ -96,6 +96,10 @@ class FormulationSettings:
     gauss_newton_stall_objective_change: float = 1e-3
     gauss_newton_stall_violation: float = 1e-2
     cached_start_mu_init: float = 0.0  # IPOPT's initial barrier parameter from a near start; 0: ipopt_warm_start's
+    # IPOPT's perturb_dec_fact where the last stage runs as from a cached solution (a cached start, a refinement, an
+    # exact continuation); 0: the ipopt section's. Not in the repr, which the solution cache's keys hash
+    # (solver/solution_cache.py): how such a run goes, not what it solves.
+    cached_start_perturb_dec_fact: float = dataclasses.field(default=0.0, repr=False)
     cached_start_near_violation: float = 0.0  # a near start's largest row violation on the new task
     # re-solves of the last stage with dynamic nodes added where the audit found a limit exceeded between the
     # nodes (pipeline.predict, straight and curved strides); 0: none
@@ -226,7 +230,7 @@ class FormulationSettings:
                     raise ValueError(f"config/solver.yaml: {key} must be a number > 0 (YAML reads 1e-3 as text: "
                                      f"write 1.0e-3), got {value!r}")
                 kwargs[key] = float(value)
-        for key in ("cached_start_mu_init", "cached_start_near_violation"):
+        for key in ("cached_start_mu_init", "cached_start_near_violation", "cached_start_perturb_dec_fact"):
             if key in kwargs:
                 value = kwargs[key]
                 if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0.0 <= float(value) < 1.0:

@@ -305,10 +305,15 @@ def _for_cached_start(problem: StrideProblem) -> StrideProblem:
     unloaded one's solution was feasible at iteration ~170 and then cycled (dual infeasibility 1e-3 to 0.6) until
     IPOPT's max_iter of 1,000 (928 s); with the exact Hessian, from the same start, it converged in 125
     iterations (config/solver.yaml, cached_start_effort_hessian). A start that does not converge within
-    ``cached_start_max_iter`` (config/solver.yaml) gives way to the full staged solve."""
+    ``cached_start_max_iter`` (config/solver.yaml) gives way to the full staged solve. IPOPT's Hessian perturbation
+    decreases by ``cached_start_perturb_dec_fact`` from one iteration to the next."""
     s = problem.settings
     ipopt = dict(s.ipopt)
     ipopt["max_iter"] = min(int(ipopt.get("max_iter", 3000)), int(s.cached_start_max_iter))
+    if s.cached_start_perturb_dec_fact > 0.0:
+        # near a solution the Hessian's perturbation is needed at most iterations, at a size that varies little: the
+        # default factor (1/3) made IPOPT's first try with it fail and increase it again (config/solver.yaml)
+        ipopt["perturb_dec_fact"] = s.cached_start_perturb_dec_fact
     return dataclasses.replace(problem, settings=dataclasses.replace(
         s, effort_hessian=s.cached_start_effort_hessian, ipopt=tuple(sorted(ipopt.items()))))
 
