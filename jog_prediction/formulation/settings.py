@@ -98,9 +98,8 @@ class FormulationSettings:
     cached_start_mu_init: float = 0.0  # IPOPT's initial barrier parameter from a near start; 0: ipopt_warm_start's
     cached_start_near_violation: float = 0.0  # a near start's largest row violation on the new task
     # IPOPT's perturb_dec_fact where the last stage runs as from a cached solution (a cached start, a refinement, an
-    # exact continuation); 0: the ipopt section's. Not in the repr, which the solution cache's keys hash
-    # (solver/solution_cache.py): how such a run goes, not what it solves.
-    cached_start_perturb_dec_fact: float = dataclasses.field(default=0.0, repr=False)
+    # exact continuation); 0: the ipopt section's
+    cached_start_perturb_dec_fact: float = 0.0
     # re-solves of the last stage with dynamic nodes added where the audit found a limit exceeded between the
     # nodes (pipeline.predict, straight and curved strides); 0: none
     between_node_refinements: int = 0

@@ -68,7 +68,7 @@ def _what_it_solves(problem: StrideProblem):
     node functions are compiled (the same values to the bit: solver/nlp.py)."""
     return dataclasses.replace(problem.settings, max_wall_time_s=0.0, cached_start_effort_hessian="",
                                cached_start_max_iter=0, cached_start_mu_init=0.0, cached_start_near_violation=0.0,
-                               compile_node_functions="")
+                               cached_start_perturb_dec_fact=0.0, compile_node_functions="")
 
 
 def _hash(texts: Sequence[str], blobs: Iterable[bytes]) -> str:
