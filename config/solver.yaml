@@ -197,8 +197,15 @@ formulation:
 stages:
   # thesis sec. 4.1.4: stage 1 tracking only (w1 = 1) gives a kinematic solution; stage 2 starts from it
   # with w1 = w2 = 0.5. Ours, in between (docs/formulation.md):
-  # - kinematic: the tracking objective with the kinematic constraints only (contact, continuity, joint limits),
-  #   but not contact_order, which only the last stage bounds (see contact_order_gaits);
+  # - kinematic: the tracking objective alone (the thesis's "initial kinematics solution") with the contact rows and,
+  #   since session 32, the ground stage's ground-reaction rows (unilateral, friction, ZMP, flight wrench), but not
+  #   contact_order, which only the last stage bounds (see contact_order_gaits). With the contact rows alone the
+  #   ground stage had to restore those rows from a motion that ignored them, under the effort's weight: 61 to 588
+  #   iterations over 1.6-2.2 m/s (2.1 m/s: 588, its stride 832 iterations, 130 s). With them ten strides (1.6,
+  #   1.8, 1.9, 2.0, 2.1, 2.2 m/s, cw at 2 and 1.8 m/s, ccw, the 1.2 m/s walk) took 2,140 iterations against
+  #   3,186, the slowest 53 s against 130 s; the default stride 230 against 225, and its first stage costs 102 ms an
+  #   iteration instead of 63 (the dynamic nodes' ground wrench rows): bench/solve_stride.py 39.7 against 33.7 s
+  #   (docs/formulation.md, "Speed (session 32)");
   # - ground: w1 = w2 = 0.5 with the ground-reaction rows (unilateral, friction, ZMP) but no torque limits, nor
   #   the double-support centre-of-pressure rows (with them this stage took 352 iterations instead of 91);
   # - tracking+effort: the thesis's stage 2, every constraint at its real limit, on a denser grid (the
@@ -209,7 +216,7 @@ stages:
   # iterations and cost 184 of their own (docs/formulation.md, "Speed"); the rows and limits are the same.
   # The last stage ran on 71 uniform nodes until session 5; on 51 the audit passes (COP 4.0 cm of 5, effort
   # 0.965 of 1) in 54 iterations instead of 95.
-  - {name: kinematic, tracking: 1.0, effort: 0.0, constraints: "contact_height,contact_velocity,contact_position,contact_roll"}
+  - {name: kinematic, tracking: 1.0, effort: 0.0, constraints: "contact_height,contact_velocity,contact_position,contact_roll,unilateral,friction,zmp,flight_wrench"}
   - {name: ground, tracking: 0.5, effort: 0.5,
      constraints: "contact_height,contact_velocity,contact_position,contact_roll,unilateral,friction,zmp,flight_wrench"}
   # perturbed_first_try: IPOPT's first factorisation of each iteration carries its last Hessian perturbation
@@ -230,6 +237,8 @@ step:
   # The last stages run on 101 nodes per stride (51 per step, 7 ms apart): on 51 (14 ms) the right ankle's
   # eversion torque peaked between nodes at 1.13x and 1.19x its effort (docs/formulation.md).
   left_stages:
+    # (Their first stages keep the contact rows alone: the stride's ground rows there, session 32, were not measured
+    # on the steps, whose solve takes ~8 min.)
     # sec. 3.1.4: tracking alone (w1 = 1, w2 = w3 = 0) for the kinematic solution, then w1 = w2 = 0.4 and
     # w3 = 0.2 (position symmetry, eq. 3.5); the ground stage in between as in the stride's stages above
     - {name: kinematic, tracking: 1.0, effort: 0.0, constraints: "contact_height,contact_velocity,contact_position,contact_roll"}
@@ -289,8 +298,9 @@ walk:
     # foot's centre), which the stance_load_shape rows between two nodes after the event could not see.
     event_refinement_s: [0.002, 0.005]
   # The stride's stages with the last on 71 nodes, as the curves' (7 ms apart at 2 m/s, 18 ms at 0.8 m/s)
+  # and the first with the ground rows as the stride's (the 1.2 m/s walk: 217 iterations against 208, session 32)
   stages:
-  - {name: kinematic, tracking: 1.0, effort: 0.0, constraints: "contact_height,contact_velocity,contact_position,contact_roll"}
+  - {name: kinematic, tracking: 1.0, effort: 0.0, constraints: "contact_height,contact_velocity,contact_position,contact_roll,unilateral,friction,zmp,flight_wrench"}
   - {name: ground, tracking: 0.5, effort: 0.5,
      constraints: "contact_height,contact_velocity,contact_position,contact_roll,unilateral,friction,zmp,flight_wrench"}
   - {name: tracking+effort, tracking: 0.5, effort: 0.5, constraints: all, nodes: 71}
@@ -325,8 +335,10 @@ curved:
   # The stride's stages with the last on 71 nodes (10 ms apart, 51: 14 ms): with the 1 ms node alone the cw
   # stride's upper spine rotation peaked between two 14 ms nodes at 1.05x its effort (session 11); with both
   # cw and ccw pass the audit (COP 4.5-4.6 of 5 cm, effort 0.96 of 1)
+  # The first with the ground rows as the stride's: cw 209 iterations against 191 (1.8 m/s: 193 against 227), ccw
+  # 235 against 281 (session 32).
   stages:
-  - {name: kinematic, tracking: 1.0, effort: 0.0, constraints: "contact_height,contact_velocity,contact_position,contact_roll"}
+  - {name: kinematic, tracking: 1.0, effort: 0.0, constraints: "contact_height,contact_velocity,contact_position,contact_roll,unilateral,friction,zmp,flight_wrench"}
   - {name: ground, tracking: 0.5, effort: 0.5,
      constraints: "contact_height,contact_velocity,contact_position,contact_roll,unilateral,friction,zmp,flight_wrench"}
   - {name: tracking+effort, tracking: 0.5, effort: 0.5, constraints: all, nodes: 71}

@@ -12,7 +12,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from jog_prediction.formulation.settings import FormulationSettings
+from jog_prediction.formulation.settings import FormulationSettings, StageSettings
 from jog_prediction.formulation.stride import (N_LOAD_PARAMS, N_NODE_PARAMS, build_stride_problem, node_parameter_matrix,
                                               node_parameters, plan_reference, split_ground_wrench)
 from jog_prediction.gait.feet import FootLayout
@@ -189,10 +189,10 @@ def test_ipopts_f_and_g_at_a_point_share_its_node_values_and_another_point_gets_
 
 
 def test_a_stage_without_effort_evaluates_no_group_whose_rows_it_does_not_see(small_problem):
-    """The kinematic stage (effort weight 0) bounds none of the dynamic group's rows: its f and g leave that group out
-    (solver/nlp.py expressions), and are the same to the bit as the full graph's at its weights."""
-    st = small_problem.settings.stages[0]
-    assert st.effort == 0.0
+    """A stage with effort weight 0 that bounds none of the dynamic group's rows (the contact rows alone: the first
+    stage until session 32; the step's still) leaves that group out of its f and g (solver/nlp.py expressions),
+    which are the same to the bit as the full graph's at its weights."""
+    st = StageSettings("kinematic", 1.0, 0.0, "contact_height,contact_velocity,contact_position,contact_roll")
     rows = StrideNLP.bounded_rows(small_problem, st.constraints, st.torque_limit_scale)
     nlp = StrideNLP(small_problem, rows=rows)
     idle = [gr for gr in nlp.groups if not gr.any_kept]

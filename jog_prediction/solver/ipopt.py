@@ -496,7 +496,8 @@ def _solve_stride(problem: StrideProblem, progress: ProgressFn | None = None,
             # the lifted variables' bound multipliers are dropped (held fixed before, free now, or free both).
             # They are the previous objective's: after a change of the weights (kinematic -> ground) they
             # misled IPOPT (the ground stage took 561 iterations with them, 91 from zero multipliers), so
-            # they are carried only between stages with the same objective.
+            # they are carried only between stages with the same objective. (Session 32, the ground rows in both
+            # stages: carried, the 2 m/s stride took 204 iterations to a solution 2.5 % higher, 2.1 m/s 305 against 300.)
             if weights == previous_weights:
                 lam_x[nlp.n_ctrl_vars:] = 0.0
                 args.update(lam_x0=lam_x, lam_g0=lam_g_full[nlp.kept])
