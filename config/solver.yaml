@@ -202,8 +202,8 @@ stages:
   #   contact_order, which only the last stage bounds (see contact_order_gaits). With the contact rows alone the
   #   ground stage had to restore those rows from a motion that ignored them, under the effort's weight: 61 to 588
   #   iterations over 1.6-2.2 m/s (2.1 m/s: 588, its stride 832 iterations, 130 s). With them ten strides (1.6,
-  #   1.8, 1.9, 2.0, 2.1, 2.2 m/s, cw at 2 and 1.8 m/s, ccw, the 1.2 m/s walk) took 2,140 iterations against
-  #   3,186, the slowest 53 s against 130 s; the default stride 230 against 225, and its first stage costs 102 ms an
+  #   1.8, 1.9, 2.0, 2.1, 2.2 m/s, cw at 2 and 1.8 m/s, ccw, the 1.2 m/s walk) took 2,333 iterations against
+  #   3,413, the slowest 53 s against 130 s; the default stride 230 against 225, and its first stage costs 102 ms an
   #   iteration instead of 63 (the dynamic nodes' ground wrench rows): bench/solve_stride.py 39.7 against 33.7 s
   #   (docs/formulation.md, "Speed (session 32)");
   # - ground: w1 = w2 = 0.5 with the ground-reaction rows (unilateral, friction, ZMP) but no torque limits, nor
