@@ -36,6 +36,7 @@ from ..formulation.stride import StrideProblem, linear_rows
 from ..model.joints import NDOF
 from ..object_cache import ObjectCache
 from . import scatter
+from .chunks import run_chunks
 
 NZ = 3 * NDOF
 
@@ -394,6 +395,7 @@ class StrideNLP:
     def __init__(self, problem: StrideProblem, threads: int = 2, rows: np.ndarray | None = None):
         selected = rows
         self.problem = problem
+        self.threads = int(threads)
         n = problem.basis.n_ctrl
         self.n = n
         self.n_ctrl_vars = n * NDOF
@@ -769,29 +771,53 @@ class StrideNLP:
                 # the node Hessians as (node, d, e, i, b): the (q, q', q'') derivative pair (d, e) and the DOF pair
                 # (i, b); the lifted columns as (node, row, lifted column)
                 Hk = H.reshape(N, -1)
+                Hz, Hw = np.empty((N, 9 * NDOF * NDOF)), np.empty((N, m * nwc))
+                jt = None
                 if gr.numeric_effort and np.any(sig):  # 2 sig J'J, either effort Hessian, made in that layout
-                    jt = self._node_derivatives(gr, x)[4]
-                    JtT = np.zeros((N, m * gr.n_tau))
-                    scatter.rows_scatter(JtT, gr.jt_flat, jt.reshape(N, -1), gr.jt_src, add=False)
-                    JtT = JtT.reshape(N, m, gr.n_tau)
-                    Js = JtT * (2.0 * sig)[:, None, None]
-                    Jz = JtT[:, :NZ].reshape(N, 3, NDOF, gr.n_tau)
-                    Hz = np.matmul(Js[:, :NZ].reshape(N, 3, 1, NDOF, gr.n_tau), Jz[:, None].transpose(0, 1, 2, 4, 3))
-                    Hz = Hz.reshape(N, -1)
-                    Hw = np.matmul(Js, JtT[:, NZ:].transpose(0, 2, 1)).reshape(N, m * nwc)
-                else:
-                    Hz, Hw = np.zeros((N, 9 * NDOF * NDOF)), np.zeros((N, m * nwc))
-                scatter.rows_scatter(Hz, gr.hz_flat, Hk, gr.hz_src)
-                scatter.rows_scatter(Hw, gr.hw_flat, Hk, gr.hw_src)
+                    nt = gr.n_tau
+                    jt = self._node_derivatives(gr, x)[4].reshape(N, -1)
+                    JtT, Js = np.zeros((N, m * nt)), np.empty((N, m, nt))
+                    scale = 2.0 * sig
+
+                def node_blocks(a: int, b: int) -> None:  # nodes a..b-1: their rows of Hz and Hw
+                    if jt is None:
+                        Hz[a:b], Hw[a:b] = 0.0, 0.0
+                    else:
+                        scatter.rows_scatter(JtT[a:b], gr.jt_flat, jt[a:b], gr.jt_src, add=False)
+                        Jt = JtT[a:b].reshape(b - a, m, nt)
+                        np.multiply(Jt, scale[a:b, None, None], out=Js[a:b])
+                        np.matmul(Js[a:b, :NZ].reshape(b - a, 3, 1, NDOF, nt),
+                                  Jt[:, :NZ].reshape(b - a, 3, NDOF, nt)[:, None].transpose(0, 1, 2, 4, 3),
+                                  out=Hz[a:b].reshape(b - a, 3, 3, NDOF, NDOF))
+                        np.matmul(Js[a:b], Jt[:, NZ:].transpose(0, 2, 1), out=Hw[a:b].reshape(b - a, m, nwc))
+                    scatter.rows_scatter(Hz[a:b], gr.hz_flat, Hk[a:b], gr.hz_src)
+                    scatter.rows_scatter(Hw[a:b], gr.hw_flat, Hk[a:b], gr.hw_src)
+
+                run_chunks(node_blocks, N, self.threads)
                 # sum over a span's nodes k of M_k' H_k M_k, one matrix product per span (the nodes of a span share
                 # their 4 control points): blk[(j, l), (i, b)] = sum over (k, d, e) of B[d, k, j] B[e, k, l]
                 # H[k, d, e, i, b]. Two products and a transposed copy of the node Hessians per span took ~20 of
-                # hess_lag's ~60 ms on the last stage's grid; with this hess_lag took ~43 ms (session 27).
+                # hess_lag's ~60 ms on the last stage's grid; with this hess_lag took ~43 ms (session 27). The
+                # spans' products run on both cores; their sums into Hx (neighbouring spans share 3 control
+                # points) in span order, as one loop did them.
                 if Hx is None:
                     Hx = np.zeros((NDOF, self.n, NDOF, self.n))
-                for f0, ks, K in zip(gr.span_first, gr.span_index, gr.span_kron):
-                    blk = K @ Hz[ks].reshape(-1, NDOF * NDOF)  # (16 (j, l), 55 i * 55 b)
-                    Hx[:, f0:f0 + 4, :, f0:f0 + 4] += blk.reshape(4, 4, NDOF, NDOF).transpose(2, 0, 3, 1)
+                spans = list(zip(gr.span_first, gr.span_index, gr.span_kron))
+                blks: list[np.ndarray | None] = [None] * len(spans)
+
+                def span_blocks(a: int, b: int) -> None:
+                    for s in range(a, b):
+                        _, ks, K = spans[s]
+                        blks[s] = K @ Hz[ks].reshape(-1, NDOF * NDOF)  # (16 (j, l), 55 i * 55 b)
+
+                run_chunks(span_blocks, len(spans), self.threads)
+
+                def span_sums(a: int, b: int) -> None:  # DOFs a..b-1 (Hx's first axis), every span in order
+                    for (f0, _, _), blk in zip(spans, blks):
+                        part = blk.reshape(4, 4, NDOF, NDOF)[:, :, a:b]
+                        Hx[a:b, f0:f0 + 4, :, f0:f0 + 4] += part.transpose(2, 0, 3, 1)
+
+                run_chunks(span_sums, NDOF, self.threads)
                 if nwc:
                     Hw = Hw.reshape(N, m, nwc)
                     zw = np.einsum("kdiw,dkj->kijw", Hw[:, :NZ].reshape(N, 3, NDOF, nwc), gr.Bsup,
