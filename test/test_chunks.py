@@ -64,7 +64,8 @@ def test_the_hessian_on_two_cores_is_the_one_core_hessian_to_the_bit(weights):
     rng = np.random.default_rng(11)
     one, two = (StrideNLP(problem, threads=t) for t in (1, 2))
     dense = [gr for gr in two.groups if gr.hess_dense]
-    assert dense and dense[0].N > 1 and len(dense[0].span_first) > 1  # more than one chunk of nodes and of spans
+    # more than one chunk of nodes and of spans, and the effort's J'J made in them
+    assert dense and dense[0].N > 1 and len(dense[0].span_first) > 1 and dense[0].numeric_effort
     for _ in range(2):
         x = one.lift(problem.x0 + rng.normal(scale=0.05, size=problem.x0.size))
         lam = rng.normal(size=one.ng)

@@ -34,8 +34,15 @@ def _shutdown() -> None:
         pool.shutdown(wait=False)
 
 
-# a forked child has none of the pools' threads: its first chunks start a pool of its own
-os.register_at_fork(after_in_child=_pools.clear)
+def _forget_pools() -> None:
+    """In a forked child: none of the pools' threads are there (nor a thread that held the lock), so its first
+    chunks start a pool of its own."""
+    global _lock
+    _lock = threading.Lock()
+    _pools.clear()
+
+
+os.register_at_fork(after_in_child=_forget_pools)
 
 
 def bounds(n: int, parts: int) -> list[tuple[int, int]]:
