@@ -54,15 +54,20 @@ def test_run_chunks_waits_for_the_others_before_it_raises():
     assert done == [(5, 10)]
 
 
-@pytest.mark.parametrize("weights", [(0.5, 0.5, 0.0), (1.0, 0.0, 0.0)])
-def test_the_hessian_on_two_cores_is_the_one_core_hessian_to_the_bit(weights):
+@pytest.fixture(scope="module")
+def nlps_on_one_and_two_cores():
     settings = FormulationSettings.load(overrides={"nodes": 4, "control_points": 9, "kinematic_rate_hz": 50.0})
     human = build_human_model()
     plan = make_gait_plan(foot_layout=FootLayout.from_model(human))
     ref = load_reference_stride(human)
     problem = build_stride_problem(human, plan, plan_reference(ref, plan, settings), ref.tracked, settings)
+    return problem, StrideNLP(problem, threads=1), StrideNLP(problem, threads=2)
+
+
+@pytest.mark.parametrize("weights", [(0.5, 0.5, 0.0), (1.0, 0.0, 0.0)])
+def test_the_hessian_on_two_cores_is_the_one_core_hessian_to_the_bit(nlps_on_one_and_two_cores, weights):
+    problem, one, two = nlps_on_one_and_two_cores
     rng = np.random.default_rng(11)
-    one, two = (StrideNLP(problem, threads=t) for t in (1, 2))
     dense = [gr for gr in two.groups if gr.hess_dense]
     # more than one chunk of nodes and of spans, and the effort's J'J made in them
     assert dense and dense[0].N > 1 and len(dense[0].span_first) > 1 and dense[0].numeric_effort
