@@ -10,7 +10,6 @@ the same to the bit: a body must write only its own indices' entries.
 """
 from __future__ import annotations
 
-import atexit
 import os
 import threading
 from concurrent.futures import ThreadPoolExecutor
@@ -26,12 +25,6 @@ def _pool(workers: int) -> ThreadPoolExecutor:
         if pool is None:
             pool = _pools[workers] = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="jog-chunks")
         return pool
-
-
-@atexit.register
-def _shutdown() -> None:
-    for pool in list(_pools.values()):
-        pool.shutdown(wait=False)
 
 
 def _forget_pools() -> None:
