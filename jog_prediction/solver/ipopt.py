@@ -23,6 +23,7 @@ from ..dynamics.codegen import compile_seconds
 from .blas_threads import single_blas_thread
 from .grid_transfer import carry_to_grid
 from .heap import retained_heap
+from .mumps_analysis import keep_analyses
 from .mumps_blas import use_fast_blas
 from .nlp import StrideNLP, node_compile_flags
 from .solution_cache import WarmStart, structure_key
@@ -323,10 +324,12 @@ _ipopt_loaded = False
 
 def load_ipopt_plugin() -> None:
     """Load IPOPT's plugin, and with it MUMPS's OpenBLAS (scipy-openblas32 where it can: solver/mumps_blas.py), so
-    that single_blas_thread finds it (once: CasADi warns about a second load)."""
+    that single_blas_thread finds it, and MUMPS through the library that keeps its analyses between IPOPT runs
+    (solver/mumps_analysis.py); once: CasADi warns about a second load."""
     global _ipopt_loaded
     if not _ipopt_loaded:
         use_fast_blas()  # before the plugin brings CasADi's own OpenBLAS
+        keep_analyses()  # after the BLAS (CasADi's MUMPS binds to it), before the plugin brings CasADi's MUMPS
         ca.load_nlpsol("ipopt")
         _ipopt_loaded = True
 
