@@ -76,3 +76,17 @@ def test_at_most_max_idle_instances_are_kept(tmp_path):
     seen = _probe(tmp_path, sizes + [[20, False, 0.3]])
     # the longest idle (size 20, 21) were ended: size 20 is analysed again
     assert seen["counts"] == {"analyses": len(sizes) + 1, "reused": 0, "idle": mumps_analysis.MAX_IDLE}
+
+
+def test_where_casadis_mumps_is_loaded_first_every_run_analyses_anew_and_says_why(tmp_path):
+    import casadi
+
+    first = f"import ctypes; ctypes.CDLL({str(os.path.join(os.path.dirname(casadi.__file__), 'libcoinmumps.so.3'))!r})\n"
+    proc = subprocess.run([sys.executable, "-c", first + _PROBE, json.dumps([[30, False, 0.3], [30, False, 0.3]])],
+                          capture_output=True, text=True, timeout=120,
+                          env={**os.environ, "JOG_PREDICTION_CACHE": str(tmp_path)})
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    seen = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert seen["mode"] == "a fresh analysis every IPOPT run" and seen["counts"] is None
+    assert "MUMPS analyses every IPOPT run anew: CasADi's MUMPS is loaded already" in proc.stderr
+    assert [r["status"] for r in seen["runs"]] == ["Solve_Succeeded"] * 2

@@ -28,6 +28,8 @@ import sys
 import threading
 from pathlib import Path
 
+from .mumps_blas import casadi_library_loaded
+
 ENV = "JOG_PREDICTION_MUMPS_ANALYSIS"
 SONAME = "libcoinmumps.so.3"
 MAX_IDLE = 4  # idle instances kept: the stages' and a re-plan's patterns (each holds its factors: ~20 MB)
@@ -181,14 +183,6 @@ def _casadi_dir() -> Path:
     return Path(casadi.__file__).parent
 
 
-def _casadi_mumps_loaded() -> bool:
-    try:
-        with open("/proc/self/maps") as fh:
-            return any(line.rstrip().endswith("/" + SONAME) and "/casadi/" in line for line in fh)
-    except OSError:
-        return False
-
-
 def _build() -> Path:
     from ..dynamics.codegen import cached_c_library
 
@@ -210,7 +204,7 @@ def keep_analyses() -> str:
             return str(_state["mode"])
         why = ""
         try:
-            if _casadi_mumps_loaded():
+            if casadi_library_loaded(SONAME):
                 raise RuntimeError("CasADi's MUMPS is loaded already")
             real = _casadi_dir() / SONAME
             if not real.exists():

@@ -49,10 +49,11 @@ def _source() -> str:
                    for name in ROUTINES)
 
 
-def _casadi_openblas_loaded() -> bool:
+def casadi_library_loaded(soname: str) -> bool:
+    """Whether CasADi's own library of this soname is mapped into this process (then nothing can stand in for it)."""
     try:
         with open("/proc/self/maps") as fh:
-            return any(line.rstrip().endswith("/" + SONAME) and "/casadi/" in line for line in fh)
+            return any(line.rstrip().endswith("/" + soname) and "/casadi/" in line for line in fh)
     except OSError:
         return False
 
@@ -75,7 +76,7 @@ def use_fast_blas() -> str:
             return _state["blas"]
         why = ""
         try:
-            if _casadi_openblas_loaded():
+            if casadi_library_loaded(SONAME):
                 raise RuntimeError("CasADi's OpenBLAS is loaded already")
             lib = _scipy_openblas()
             handle = ctypes.CDLL(str(lib))
