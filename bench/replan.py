@@ -35,6 +35,7 @@ from solve_stride import _machine_probe  # noqa: E402  (the bench scripts are no
 from jog_msgs_py.task import load_task, thesis_task_path  # noqa: E402
 from jog_prediction.pipeline import predict  # noqa: E402
 from jog_prediction.solver.ipopt import load_ipopt_plugin  # noqa: E402
+from jog_prediction.solver.mumps_analysis import analysis_counts, keep_analyses  # noqa: E402
 from jog_prediction.solver.solution_cache import SolutionCache  # noqa: E402
 
 
@@ -57,6 +58,7 @@ def main() -> None:
 
     load_ipopt_plugin()
     print(_machine_probe())
+    print(f"MUMPS: {keep_analyses()} ($JOG_PREDICTION_MUMPS_ANALYSIS=fresh: every IPOPT run analyses anew)")
     work = Path(tempfile.mkdtemp(prefix="jog_replan_"))
     base_cache = work / "base"
     limit = f"solver.max_time_s={args.max_time_s}"
@@ -93,6 +95,7 @@ def main() -> None:
     for name, ts in times.items():
         print(f"{name}: median {statistics.median(ts):.1f} s over {len(ts)} run(s) (min {min(ts):.1f}, max "
               f"{max(ts):.1f}); target 1 s")
+    print(f"MUMPS's analyses: {analysis_counts()} (reused: taken from an earlier IPOPT run of the same pattern)")
 
 
 if __name__ == "__main__":

@@ -29,6 +29,7 @@ from jog_prediction.analysis import audit_motion
 from jog_prediction.solver.blas_threads import single_blas_thread
 from jog_prediction.solver.heap import retained_heap
 from jog_prediction.solver.ipopt import load_ipopt_plugin, sample_motion, solve_stride
+from jog_prediction.solver.mumps_analysis import analysis_counts, keep_analyses
 from jog_prediction.dynamics.codegen import compile_seconds
 from jog_prediction.solver.nlp import StrideNLP, node_compile_flags
 
@@ -107,6 +108,7 @@ def main() -> None:
     flags = node_compile_flags(problem)
     print(f"node functions: {'compiled, ' + ' '.join(flags) if flags else 'SX virtual machine'}; compiled in this "
           f"process: {compile_seconds():.1f} s (the one-time cost; 0 when loaded from $JOG_PREDICTION_CACHE/codegen)")
+    print(f"MUMPS: {keep_analyses()} ($JOG_PREDICTION_MUMPS_ANALYSIS=fresh: every IPOPT run analyses anew)")
     print(f"stride: L = {plan.step_length_m:.4f} m, T = {T:.4f} s, {nlp.nx} variables ({nlp.n_ctrl_vars} control "
           f"points + lifted ground wrenches and strength torques); problem built in {build_s:.2f} s")
     grids = {int(st.nodes or settings.nodes) for st in settings.stages}
@@ -136,6 +138,7 @@ def main() -> None:
           f"(min {min(totals):.1f}, max {max(totals):.1f})")
     rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     print(f"peak RSS {rss_mb:.0f} MB")
+    print(f"MUMPS's analyses: {analysis_counts()} (reused: taken from an earlier IPOPT run of the same pattern)")
 
 
 if __name__ == "__main__":
