@@ -1,7 +1,7 @@
 """MUMPS's analysis kept for the next IPOPT run whose KKT matrix has the same pattern.
 
 IPOPT builds a new linear solver for every run, and with it a new MUMPS instance whose first step is the analysis
-(job 1: the AMD ordering and the symbolic factorisation): 0.3-0.47 s on the last stage's KKT matrix (33,869 rows,
+(job 1: the AMD ordering and the symbolic factorisation): 0.3-0.47 s on the last stage's KKT matrix (order 33,869,
 1.05 M nonzeros), once per IPOPT run. A re-plan (another load, body mass or strength on the same time grid) and
 a stage's exact continuation run on a matrix of the same pattern, so that analysis is the same every time: with
 ``mumps_permuting_scaling`` 0 and ``mumps_scaling`` 0 (config/solver.yaml) MUMPS's analysis reads the pattern
@@ -16,6 +16,9 @@ in the same order, so the run's every number is the one a fresh analysis gives. 
 analysis's pivot order as the user's instead: its own analysis of that order eliminated differently, at 3.9x the
 operations; docs/formulation.md "Speed (session 35)".) The +10 % load re-plan in a process that had solved a task on
 its grid: 2.9 -> 2.0-2.5 s, the same 13 iterations and objective to the bit (docs/formulation.md "Speed (session 36)").
+
+Every call to MUMPS runs under one lock, as the process's threads share the instances. The peak RSS of the stride's
+bench grew 679 -> 726 MB with them (the idle instances hold their factors).
 
 $JOG_PREDICTION_MUMPS_ANALYSIS=fresh analyses every run (IPOPT's own way). Where the compiler or CasADi's MUMPS
 header is missing, or CasADi's MUMPS is loaded already, every run analyses anew, with a line on standard error.
