@@ -54,7 +54,7 @@ typedef struct inst {
     DMUMPS_STRUC_C r;
     DMUMPS_STRUC_C *proxy;
     int analysed;                                  /* holds a successful analysis of this pattern: */
-    MUMPS_INT sym, n; MUMPS_INT8 nnz; MUMPS_INT *irn, *jcn; MUMPS_INT icntl[60];
+    MUMPS_INT n; MUMPS_INT8 nnz; MUMPS_INT *irn, *jcn; MUMPS_INT icntl[60];
     unsigned long idle_since;
     struct inst *next;
 } inst;
@@ -110,7 +110,7 @@ static void end(inst *d) {
 }
 
 static int same_pattern(const inst *i, const DMUMPS_STRUC_C *p, MUMPS_INT8 nnz) {
-    if (i->proxy || !i->analysed || i->sym != p->sym || i->n != p->n || i->nnz != nnz) return 0;
+    if (i->proxy || !i->analysed || i->r.sym != p->sym || i->n != p->n || i->nnz != nnz) return 0;
     for (int k = 4; k < 60; k++) if (i->icntl[k] != p->icntl[k]) return 0;  /* ICNTL(1-4): printing */
     return !memcmp(i->irn, p->irn, nnz * sizeof(MUMPS_INT)) && !memcmp(i->jcn, p->jcn, nnz * sizeof(MUMPS_INT));
 }
@@ -169,7 +169,7 @@ void dmumps_c(DMUMPS_STRUC_C *p) {
             i->irn = malloc(bytes); i->jcn = malloc(bytes);
             if (i->irn && i->jcn) {
                 memcpy(i->irn, p->irn, bytes); memcpy(i->jcn, p->jcn, bytes);
-                i->analysed = 1; i->sym = p->sym; i->n = p->n; i->nnz = nnz;
+                i->analysed = 1; i->n = p->n; i->nnz = nnz;
                 memcpy(i->icntl, p->icntl, sizeof i->icntl);
             } else forget_pattern(i);
         }
